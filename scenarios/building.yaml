@@ -2,6 +2,10 @@
 # props up a broken ceiling slab among rubble. The region is what the virtual camera sees inside a box around
 # the column, at 0.5 Mpx/m² on every surface; a Kinect reaches that only within sqrt(531²/0.5e6) = 0.75 m of a
 # surface (and no closer than its 0.5 m minimum range). 4 ground + 4 aerial robots.
+# The Kinects are mounted in portrait (camera_roll_deg: 90): the column is tall and 0.5 m wide, so a landscape
+# footprint wastes its width beside the column; two of the ground Kinects look up 40 deg to reach above the
+# bottom band. The box stops 10 cm under the slab: the column is the region, not the ceiling.
+# (Level landscape Kinects and a box up to the slab: CC 0.40, see BUILD_NOTES.md.)
 name: building
 description: "Sec. VI-B damaged building: leaning column in a bounding box, 0.5 Mpx/m², 4 ground + 4 aerial"
 seed: 0
@@ -13,20 +17,30 @@ virtual_camera:  # across a corner of the column, seeing two of its faces
   pose: {xyz: [-1.6, -2.2, 1.6], look_at: [1.0, 0.4, 1.4]}
 region:
   density: 500000.0  # px/m²
-  box: [0.6, -0.1, 0.03, 1.4, 0.9, 3.0]  # m, around the column (above the floor)
+  box: [0.6, -0.1, 0.03, 1.4, 0.9, 2.9]  # m, around the column (above the floor, under the slab)
   samples: 2000
 fleet:
   - type: ground
-    count: 4
+    count: 2
     camera: {focal: 531.0, pixel_size: [1.0, 1.0], fov_deg: [62.0, 48.0], range: [0.5, 5.0], resolution: [640, 480]}
     camera_height: 0.45
     camera_tilt_deg: 0.0
+    camera_roll_deg: 90.0
     xy_bounds: [[-4.8, -3.8], [4.8, 3.8]]
-    starts: [[-4.0, -3.2, 90.0], [-3.3, -3.2, 90.0], [-2.6, -3.2, 90.0], [-1.9, -3.2, 90.0]]
+    starts: [[-4.0, -3.2, 90.0], [-3.3, -3.2, 90.0]]
+  - type: ground
+    count: 2
+    camera: {focal: 531.0, pixel_size: [1.0, 1.0], fov_deg: [62.0, 48.0], range: [0.5, 5.0], resolution: [640, 480]}
+    camera_height: 0.45
+    camera_tilt_deg: 40.0
+    camera_roll_deg: 90.0
+    xy_bounds: [[-4.8, -3.8], [4.8, 3.8]]
+    starts: [[-2.6, -3.2, 90.0], [-1.9, -3.2, 90.0]]
   - type: aerial
     count: 4
     camera: {focal: 531.0, pixel_size: [1.0, 1.0], fov_deg: [62.0, 48.0], range: [0.5, 5.0], resolution: [640, 480]}
     camera_height: 0.1
+    camera_roll_deg: 90.0
     z_bounds: [0.5, 2.7]
     xy_bounds: [[-4.8, -3.8], [4.8, 3.8]]
     starts: [[3.0, -3.2, 1.0, 90.0], [3.7, -3.2, 1.0, 90.0], [4.4, -3.2, 1.0, 90.0], [3.0, -2.5, 1.0, 90.0]]

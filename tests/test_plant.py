@@ -171,7 +171,7 @@ def test_evaluate_scores_an_existing_installation_as_the_run_did(tmp_path, capsy
     import json
     scenario = str(ROOT / "scenarios/museum.yaml")
     small = "{optimiser: {max_evaluations: 1500}, region: {samples: 500}}"
-    assert main(["run", scenario, "--out", str(tmp_path / "r"), "--seed", "5", "--quiet",
+    assert main(["run", scenario, "--map", "known", "--out", str(tmp_path / "r"), "--seed", "5", "--quiet",
                  "--scenario-text", small]) == 0
     ran = json.loads((tmp_path / "r" / "result.json").read_text())
     assert main(["evaluate", scenario, "--layout", str(tmp_path / "r" / "result.json"), "--out",
@@ -226,7 +226,7 @@ def test_all_surfaces_option_samples_every_face_of_the_column_not_only_the_seen_
 
 
 def test_live_meshcat_run_prints_where_to_connect_and_finishes(tmp_path, capsys):
-    assert main(["run", str(ROOT / "scenarios/museum.yaml"), "--meshcat", "--meshcat-port", "0", "--out",
+    assert main(["run", str(ROOT / "scenarios/museum.yaml"), "--map", "known", "--meshcat", "--meshcat-port", "0", "--out",
                  str(tmp_path / "live"), "--scenario-text",
                  "{optimiser: {max_evaluations: 800}, region: {samples: 300}}"]) == 0
     out = capsys.readouterr().out

@@ -26,7 +26,53 @@ def cmd_check(args) -> int:
     return 0
 
 
+def cmd_mission(args, scenario) -> int:
+    """--map unknown | PATH.bt: the closed loop (twin/mission.py); Ctrl-C writes what there is, marked incomplete."""
+    from .mission import Mission, MissionError, parse_failures, write_mission_outputs
+    from .perception.octomap_map import OccupancyMap
+    from .pipeline3d import build_problem3d
+    from .plant.view import connection_help, start_meshcat
+    seed = scenario.seed if args.seed is None else args.seed
+    try:
+        failures = parse_failures(args.fail)
+    except ValueError as e:
+        raise ConfigError("--fail", "ROBOT@T", str(e)) from None
+    initial = None
+    if args.map != "unknown":
+        path = Path(args.map)
+        if not path.is_file() or path.suffix != ".bt":
+            raise ConfigError(args.map, "--map", "must be 'known', 'unknown' or an existing OctoMap .bt file")
+        initial = OccupancyMap.read(path)
+    meshcat = start_meshcat(args.meshcat_port if args.meshcat else 0)  # port 0: only for replay.html
+    if args.meshcat:
+        print(connection_help(meshcat), flush=True)
+    problem = build_problem3d(scenario, seed=seed, file=args.scenario, meshcat=meshcat)
+    log = (lambda *_: None) if args.quiet else (lambda text: print(text, flush=True))
+    try:
+        mission = Mission(problem, seed=seed, initial_map=initial, map_label=args.map, failures=failures,
+                          meshcat=meshcat, log=log, live=args.meshcat)
+    except (MissionError, ValueError) as e:
+        raise ConfigError(args.scenario, "fleet", str(e)) from None
+    out = Path(args.out)
+    try:
+        mission.run()
+    except KeyboardInterrupt:
+        print("twin: interrupted; writing the run so far (marked incomplete)", file=sys.stderr, flush=True)
+        rec = write_mission_outputs(mission, out)
+        print(f"incomplete: NPDE {rec['npde']:.4f} (true geometry) -> {out}/result.json", file=sys.stderr)
+        return 130
+    rec = write_mission_outputs(mission, out)
+    if not args.quiet:
+        c = rec["collisions"]
+        print(f"mission: NPDE {rec['npde']:.4f} on the true geometry ({rec['npde_map']:.4f} on the map) with "
+              f"{len(rec['sensors'])} robots, {rec['sim_time_s']:.0f} s simulated, {rec['wall_time_s']:.0f} s wall, "
+              f"collisions {c['robot_environment']} + {c['robot_robot']} -> {out}/result.json")
+    return 0
+
+
 def cmd_run3d(args, scenario) -> int:
+    if args.map != "known":
+        return cmd_mission(args, scenario)
     from .pipeline3d import build_problem3d, live_updates, run_placement3d, write_outputs3d
     from .plant.view import TwinView, connection_help, start_meshcat
     seed = scenario.seed if args.seed is None else args.seed
@@ -113,7 +159,8 @@ def cmd_experiment(args) -> int:
     if args.which in ("table2", "table3"):
         from .experiments import experiment_table3d
         experiment_table3d(args.scenario, repeats=args.repeats, out=out, seed=args.seed, executor=executor,
-                           quiet=args.quiet, overrides=overrides, glob_repeats=args.glob_repeats)
+                           quiet=args.quiet, overrides=overrides, glob_repeats=args.glob_repeats,
+                           unknown_repeats=args.unknown_repeats)
         print(next(out.glob("*_table.md")).read_text())
         return 0
     if args.which == "fig3":
@@ -167,8 +214,12 @@ def make_parser() -> argparse.ArgumentParser:
     sp.add_argument("--seed", type=int, default=None, help="random seed (default: the scenario's)")
     sp.add_argument("--algorithm", choices=("cc", "glob", "dgc", "greedy"), default=None,
                     help="override the scenario's optimiser (3D: cc or glob)")
-    sp.add_argument("--map", choices=("known",), default="known",
-                    help="3D: the environment the optimiser sees; 'known' = the true geometry")
+    sp.add_argument("--map", default="unknown", metavar="unknown|known|PATH.bt",
+                    help="3D: the environment the optimiser sees: 'unknown' (default: the robots map it with "
+                         "their depth cameras while they move), 'known' (the true geometry) or an OctoMap .bt "
+                         "saved by an earlier run (the paper's pre-loaded condition)")
+    sp.add_argument("--fail", action="append", default=[], metavar="ROBOT@T",
+                    help="3D mission: robot ROBOT stops and its sensor goes dark at sim time T s (repeatable)")
     sp.add_argument("--visibility", choices=("embree", "render"), default="embree",
                     help="3D: visibility backend: Embree rays (default) or Drake's RenderDepthImage")
     mc = sp.add_mutually_exclusive_group()
@@ -203,6 +254,8 @@ def make_parser() -> argparse.ArgumentParser:
                     help="cap every run at this many candidate evaluations (DGC: iterations)")
     sp.add_argument("--glob-repeats", type=int, default=None,
                     help="table2/table3: Glob runs (default: --repeats; 0: none)")
+    sp.add_argument("--unknown-repeats", type=int, default=0,
+                    help="table2/table3: closed-loop runs from an unknown environment (paper: 5; default 0)")
     sp.add_argument("--quiet", action="store_true", help="no progress bars")
     sp.set_defaults(fn=cmd_experiment)
     return p

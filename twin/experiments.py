@@ -193,15 +193,16 @@ def table1_markdown(table: dict) -> str:
 
 # --- 3D tables (Sec. VI-B): pre-loaded (known) environment --------------------------------------------------
 
-# Tables II and III of the paper: scenario name -> algorithm -> (mean, std) NPDE, pre-loaded column
-PAPER_3D = {"building": {"cc": (0.206, 0.0246), "glob": (0.564, 0.0835)},
-            "museum": {"cc": (0.0077, 0.0022), "glob": (0.169, 0.0897)}}
+# Tables II and III of the paper: scenario name -> algorithm -> (mean, std) NPDE; "unknown" is CC on the
+# initially unknown environment (5 runs in the paper), the others the pre-loaded column
+PAPER_3D = {"building": {"cc": (0.206, 0.0246), "glob": (0.564, 0.0835), "unknown": (0.175, 0.0423)},
+            "museum": {"cc": (0.0077, 0.0022), "glob": (0.169, 0.0897), "unknown": (0.0102, 0.0046)}}
 
 
 @dataclass(frozen=True)
 class Job3D:
     scenario: str
-    algorithm: str  # cc | glob
+    algorithm: str  # cc | glob (pre-loaded = known map) | unknown (CC in the closed loop, twin/mission.py)
     seed: int
     overrides: str = ""
 
@@ -214,6 +215,12 @@ def run_job3d(job: Job3D) -> dict:
     from .pipeline3d import assign_robots, build_problem3d, run_placement3d
     scenario = load_scenario(job.scenario, override_text=job.overrides or None)
     problem = build_problem3d(scenario, seed=job.seed)
+    if job.algorithm == "unknown":
+        from .mission import Mission
+        rec = Mission(problem, seed=job.seed).run()
+        rec["types_used"] = sorted({s["type"] for s in rec["sensors"]})
+        rec["job"] = {"algorithm": job.algorithm, "seed": job.seed, "overrides": job.overrides}
+        return rec
     result = run_placement3d(problem, algorithm=job.algorithm, seed=job.seed)
     rec = result.to_json()
     rec["sensors"] = [s.to_json(name) for name, s in assign_robots(problem, result.sensors)]
@@ -223,16 +230,20 @@ def run_job3d(job: Job3D) -> dict:
 
 
 def experiment_table3d(scenario: str, *, repeats: int, out: Path, seed: int = 0, glob_repeats: int | None = None,
-                       executor: Executor | None = None, quiet: bool = False, overrides: str = "") -> dict:
-    """Tables II / III, pre-loaded column: CC and Glob (n = the whole fleet) on the known geometry."""
+                       unknown_repeats: int = 0, executor: Executor | None = None, quiet: bool = False,
+                       overrides: str = "") -> dict:
+    """Tables II / III: CC and Glob (n = the whole fleet) on the known geometry (pre-loaded column) and, with
+    `unknown_repeats`, CC in the closed loop from an unknown environment, with a Wilcoxon rank-sum test of the
+    two CC columns (scipy), as the paper reports."""
     executor = executor or LocalExecutor()
     name = load_scenario(scenario).name
     jobs = [Job3D(scenario, "cc", seed + r, overrides) for r in range(repeats)]
     jobs += [Job3D(scenario, "glob", seed + r, overrides)
              for r in range(repeats if glob_repeats is None else max(0, glob_repeats))]
+    jobs += [Job3D(scenario, "unknown", seed + r, overrides) for r in range(unknown_repeats)]
     records = run_jobs(jobs, out, executor=executor, quiet=quiet, desc=name, fn=run_job3d)
     rows = []
-    for algo in ("cc", "glob"):
+    for algo in ("cc", "glob", "unknown"):
         rs = [records[j.key] for j in jobs if j.algorithm == algo]
         if not rs:
             continue
@@ -242,16 +253,31 @@ def experiment_table3d(scenario: str, *, repeats: int, out: Path, seed: int = 0,
                "aerial_only": int(sum(r["types_used"] == ["aerial"] for r in rs)), "repeats": len(rs),
                "wall_time_s_mean": float(np.mean([r["wall_time_s"] for r in rs])),
                "runs": [j.key for j in jobs if j.algorithm == algo]}
+        if algo == "unknown":
+            row["collisions"] = int(sum(sum(r["collisions"].values()) for r in rs))
+            row["sim_time_s_mean"] = float(np.mean([r["sim_time_s"] for r in rs]))
+            row["npde_map_mean"] = float(np.mean([r["npde_map"] for r in rs]))
         paper = PAPER_3D.get(name, {}).get(algo)
         if paper:
             row["paper"] = {"npde_mean": paper[0], "npde_std": paper[1]}
         rows.append(row)
+    by_algo = {r["algorithm"]: r for r in rows}
+    wilcoxon = None
+    if "cc" in by_algo and "unknown" in by_algo:
+        from scipy.stats import ranksums
+        a = [records[k]["npde"] for k in by_algo["unknown"]["runs"]]
+        b = [records[k]["npde"] for k in by_algo["cc"]["runs"]]
+        test = ranksums(a, b)
+        wilcoxon = {"statistic": float(test.statistic), "p_value": float(test.pvalue),
+                    "significant_at_0.05": bool(test.pvalue < 0.05)}
     from .pipeline3d import build_problem3d, fleet_limit
     problem = build_problem3d(load_scenario(scenario, override_text=overrides or None), seed=seed)
     limit = fleet_limit(problem, seed=seed)
-    table = {"scenario": name, "map": "known (pre-loaded)", "rows": rows, "physical_limit": limit}
+    table = {"scenario": name, "map": "known (pre-loaded); unknown: closed loop", "rows": rows,
+             "physical_limit": limit, "wilcoxon_unknown_vs_preloaded": wilcoxon}
     write_json(out / f"{name}_table.json", table)
-    lines = [f"# {name}: average NPDE, pre-loaded (known) environment", "",
+    lines = [f"# {name}: average NPDE; cc and glob: pre-loaded (known) environment, unknown: CC in the closed loop",
+             "",
              f"Physical limit (no overlap of the best single-robot footprints): NPDE {limit['limit_npde']:.4f}; "
              "best single-robot coverage " + ", ".join(f"{k} {v:.3f}" for k, v in
                                                        limit["single_robot_coverage"].items()), "",
@@ -261,5 +287,12 @@ def experiment_table3d(scenario: str, *, repeats: int, out: Path, seed: int = 0,
         lines.append(f"| {r['algorithm']} | {r['repeats']} | {r['npde_mean']:.4f} ({r['npde_std']:.4f}) | "
                      f"{f'{p['npde_mean']:.4f} ({p['npde_std']:.4f})' if p else '—'} | {r['robots_mean']:.2f} | "
                      f"{r['aerial_only']} / {r['repeats']} |")
+    if "unknown" in by_algo:
+        u = by_algo["unknown"]
+        lines += ["", f"Unknown: {u['collisions']} collisions in {u['repeats']} runs, {u['sim_time_s_mean']:.0f} s "
+                  f"simulated per run, NPDE on the map {u['npde_map_mean']:.4f}."]
+    if wilcoxon:
+        lines += [f"Wilcoxon rank-sum, unknown vs pre-loaded CC: p = {wilcoxon['p_value']:.3g} "
+                  f"({'significant' if wilcoxon['significant_at_0.05'] else 'not significant'} at 0.05)."]
     (out / f"{name}_table.md").write_text("\n".join(lines) + "\n")
     return table

@@ -197,15 +197,16 @@ def write_outputs3d(problem: Problem3D, result: PlacementResult, out: Path, *, v
     rec.update({"scenario": problem.scenario.name, "map": "known", "visibility": problem.backend,
                 "samples": problem.region.size, "required_density_mean": float(np.mean(problem.region.required))})
     write_json(out / "result.json", rec)
-    _write_pictures(problem, result.sensors, assigned, result.npde, out, view=view, robots_in_coverage=False)
+    write_pictures(problem, result.sensors, assigned, result.npde, out, view=view, robots_in_coverage=False)
     return rec
 
 
-def _write_pictures(problem: Problem3D, sensors, assigned: dict, npde_value: float, out: Path, *, view,
-                    robots_in_coverage: bool) -> None:
-    """coverage.png, views/<robot>.png for the robots in `assigned` and, given a TwinView, scene.html."""
+def write_pictures(problem: Problem3D, sensors, assigned: dict, npde_value: float, out: Path, *, view,
+                    robots_in_coverage: bool, poses: dict | None = None) -> None:
+    """coverage.png, views/<robot>.png for the robots in `assigned` and, given a TwinView, scene.html.
+    `poses`: every robot's parameters (default: the assigned pose, else the start)."""
     from .figures3d import coverage_png, robot_views
-    poses = robot_poses(problem, assigned)
+    poses = poses or robot_poses(problem, assigned)
     coverage_png(out / "coverage.png", problem, sensors, poses=poses if robots_in_coverage else None)
     robot_views(out / "views", problem, poses, only=set(assigned))
     if view is not None:
@@ -253,7 +254,7 @@ def evaluate_layout3d(problem: Problem3D, sensors: list[PlacedSensor], out: Path
            "visibility": problem.backend, "samples": problem.region.size,
            "collision_free": {s.robot: bool(s.sensor_type.feasible(s.params)) for s in sensors}}
     write_json(out / "result.json", rec)
-    _write_pictures(problem, sensors, assigned, npde_value, out, view=view, robots_in_coverage=True)
+    write_pictures(problem, sensors, assigned, npde_value, out, view=view, robots_in_coverage=True)
     return rec
 
 

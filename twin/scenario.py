@@ -221,6 +221,7 @@ class RobotSpec:
     camera: CameraSpec = field(default_factory=lambda: CameraSpec(531.0, [1.0, 1.0], [62.0, 48.0], [0.5, 5.0]))
     camera_height: float = 0.45  # ground: optical centre above the floor, m (aerial: below the body centre)
     camera_tilt_deg: float = 0.0  # pitch of the optical axis above the horizontal, degrees
+    camera_roll_deg: float = 0.0  # turn of the camera about its optical axis: 90 = portrait (tall subjects)
     clearance: float = 0.1  # extra distance kept from obstacles beyond the robot's own radius, m
     z_bounds: list[float] = field(default_factory=lambda: [0.5, 3.0])  # aerial altitude range, m
     xy_bounds: list[list[float]] = field(default_factory=list)  # [[xmin, ymin], [xmax, ymax]], m (default: scene)
@@ -238,6 +239,24 @@ class Region3dSpec:
 
 
 @dataclass
+class MissionSpec:
+    """The closed loop of Sec. VI-B (`twin run --map unknown`): mapping, optimising, moving."""
+
+    map_resolution: float = 0.1  # OctoMap leaf size, m (paper's [11])
+    depth_noise: bool = True  # Kinect depth noise and quantisation (BUILD_NOTES.md, "Perception")
+    cc_iterations: int = 25  # CC iterations between two moves (paper)
+    max_rounds: int = 12  # optimise-move rounds at most
+    max_sim_time_s: float = 1200.0  # the mission ends after this much simulated time
+    capture_period_s: float = 0.5  # simulated time between two depth images of a moving robot
+    step_s: float = 0.1  # simulation step: poses are set and collisions checked this often
+    ground_speed: float = 0.4  # m/s (a Create drives at up to 0.5)
+    aerial_speed: float = 0.5  # m/s
+    acceleration: float = 0.5  # m/s²
+    yaw_rate_deg: float = 90.0  # deg/s
+    robot_margin: float = 0.15  # m kept between two robots' bodies while they move
+
+
+@dataclass
 class Scenario3d:
     """A 3D scenario: a Drake scene, a heterogeneous fleet, a virtual camera and a region."""
 
@@ -249,6 +268,7 @@ class Scenario3d:
     virtual_camera: VirtualCameraSpec = field(default_factory=VirtualCameraSpec)
     region: Region3dSpec = field(default_factory=Region3dSpec)
     optimiser: OptimiserSpec = field(default_factory=lambda: OptimiserSpec(patience=100, target_npde=0.01))
+    mission: MissionSpec = field(default_factory=MissionSpec)
     source_path: str = ""  # set by the loader: the scenario file (resolves relative paths)
 
 
@@ -312,4 +332,9 @@ def validate3d(s: Scenario3d, *, file) -> None:
     o = s.optimiser
     need(o.algorithm in ("cc", "glob"), "optimiser.algorithm", f"3D supports cc and glob, got {o.algorithm!r}")
     need(o.species_init in ("random", "aimed"), "optimiser.species_init", "must be 'random' or 'aimed'")
+    ms = s.mission
+    for key in ("map_resolution", "cc_iterations", "max_rounds", "max_sim_time_s", "capture_period_s", "step_s",
+                "ground_speed", "aerial_speed", "acceleration", "yaw_rate_deg"):
+        need(getattr(ms, key) > 0, f"mission.{key}", f"must be > 0, got {getattr(ms, key)}")
+    need(ms.robot_margin >= 0, "mission.robot_margin", f"must be >= 0, got {ms.robot_margin}")
     need(0 <= o.npde_tolerance < 1, "optimiser.npde_tolerance", "must lie in [0, 1)")

@@ -1,1 +1,10 @@
-"""Collision-free trajectories and multi-robot deconfliction: arrives with issue 4."""
+"""Collision-free motion of the robots through an occupancy map, and keeping them apart from each other.
+
+- `planner`: `MapWorld` (map voxels merged into Drake boxes; one SceneGraphCollisionChecker per robot kind),
+  `plan_path` (PRM on the checker + Dijkstra + shortcutting), `PlanningStats`, `merge_voxels`, `close_voxels`,
+  `drop_isolated_voxels`, `voxel_boxes`.
+- `trajectory`: `trapezoid_trajectory` (turn in place, then a trapezoidal speed profile on each segment, as one
+  Drake PiecewisePolynomial), `Trajectory` (clamped q(t), delays), `trapezoid_profile`, `wrap_angle`.
+- `deconflict`: `robot_distance(s)` between the robots' shapes, `prioritised_schedule` (start delays in
+  priority order), `min_separation`.
+"""

@@ -15,7 +15,7 @@ import numpy as np
 
 from .cmaes import OnePlusLambdaCMA
 from .cost import CachedNetwork, NPDEEvaluator, Sensor
-from .result import PlacedSensor, PlacementResult
+from .result import PlacedSensor, PlacementResult, score_layout
 from .species import SensorType
 
 
@@ -87,7 +87,8 @@ class CooperativeCMA:
 
     def __init__(self, evaluator: NPDEEvaluator, sensor_types: Sequence[SensorType], config: CCConfig = CCConfig(),
                  *, seed: int = 0, on_iteration: Callable[["CooperativeCMA"], None] | None = None,
-                 initial_params: Sequence[tuple[SensorType, np.ndarray]] | None = None):
+                 initial_params: Sequence[tuple[SensorType, np.ndarray]] | None = None,
+                 apart: Callable[[SensorType, np.ndarray, SensorType, np.ndarray], bool] | None = None):
         self.evaluator = evaluator
         self.types = list(sensor_types)
         self.config = config
@@ -102,6 +103,10 @@ class CooperativeCMA:
         self.events: list[tuple[int, str, int, float]] = []  # (iteration, what, sensors after, network NPDE)
         self.on_iteration = on_iteration
         self._initial = initial_params
+        # Beyond the paper: apart(type_a, params_a, type_b, params_b) says whether two sensors can stand there
+        # together (mobile robots cannot share a place); a candidate must be apart from the other species'
+        # representatives.
+        self.apart = apart
 
     # --- species bookkeeping -------------------------------------------------------------------------------
     def _count(self, sensor_type: SensorType) -> int:
@@ -168,85 +173,134 @@ class CooperativeCMA:
 
     # --- Alg. 1 ----------------------------------------------------------------------------------------------
     def run(self) -> PlacementResult:
-        cfg = self.config
-        t0 = time.perf_counter()
-        # lines 1-2: n random species; each one's random individual is its representative
+        """Alg. 1 until a stop rule fires."""
+        self.begin()
+        while not self.step():
+            pass
+        return self.result()
+
+    def begin(self) -> None:
+        """Lines 1-2: n random species; each one's random individual is its representative."""
+        self._t0 = time.perf_counter()
         if self._initial:
             for sensor_type, params in self._initial:
                 self._add_species(sensor_type, np.asarray(params, float))
         else:
-            for _ in range(cfg.n_initial):
+            for _ in range(self.config.n_initial):
                 self._add_species()
-        best_npde, best_layout, best_key = math.inf, [], (math.inf, math.inf, math.inf)
-        npde_by_iteration = [self.network_npde()]
-        since_best, last_change, stop_reason = 0, 0, ""
-        best_network = math.inf  # lowest NPDE of 𝔋 so far, feasible or not: the stop rule's "best solution"
-        trial_for = None  # the incumbent a removal trial was last made for: one trial per incumbent
-        while True:  # line 3: while not stop
-            for sp in list(self.population):  # line 4
-                # the parent's fitness against the current representatives of the others (a stale one would
-                # break the success rule)
-                sp.es.f = self.cache.score(sp.key, self.cache.densities[sp.key])
-                candidates = sp.es.ask()  # line 5: variate h^i with N(0, σ²C)
-                densities, fitness = [], []
-                for u in candidates:  # line 6: each candidate with 𝔋 \ h^i; a colliding pose is never taken
-                    if sp.type.feasible(sp.type.from_unit(u)):
-                        d = self.evaluator.density(sp.sensor(u))
-                        densities.append(d)
-                        fitness.append(self.cache.score(sp.key, d))
-                        self.evaluations += 1
-                    else:
-                        densities.append(None)
-                        fitness.append(math.inf)
-                if sp.es.tell(candidates, fitness):  # lines 7-13
-                    self.cache.set(sp.key, densities[int(np.argmin(fitness))])
-            self.iteration += 1  # line 14: 𝔋 <- best of every species (the cache holds them)
-            current = self.network_npde()
-            npde_by_iteration.append(current)
-            since_best += 1
-            if current < best_network:
-                best_network, since_best = current, min(since_best, 0)
-            key = self._incumbent_key(current)
-            contrib = self.contributions() if key < best_key else None  # eq. (11), once per candidate best
-            if contrib is not None and self._feasible(contrib):
-                best_npde, best_key, since_best = current, key, min(since_best, 0)
-                best_layout = self._snapshot(contrib)
-                self.events.append((self.iteration, "best", len(self.population), current))
-            self.history.append([self.evaluations, min(best_npde, 1.0)])
-            if self.on_iteration is not None:
-                self.on_iteration(self)
-            stop_reason = cfg.stop.reason(since_best=since_best, evaluations=self.evaluations, best=best_npde,
-                                          iteration=self.iteration)
-            if stop_reason:
-                break
-            if not cfg.fixed_n and self._stagnating(npde_by_iteration, last_change):  # line 15
-                contrib = self.contributions()
-                threshold = cfg.contribution_factor / len(self.population)  # T_c = 1/(4n)
-                weak = [s for s in self.population if contrib[s.key] < threshold]
-                for sp in weak:
-                    self._remove_species(sp)  # lines 16-17: 𝔓 and 𝔋 lose the unproductive species
-                    self.events.append((self.iteration, "remove", len(self.population), current))
-                # Beyond the paper (npde_tolerance > 0): once the incumbent covers the region, a stagnating
-                # network tries, once per incumbent, to do with one sensor fewer: it drops its weakest species
-                # if none was weak, does not grow back at once, and gets two patience windows to succeed.
-                incumbent_covered = cfg.npde_tolerance > 0 and best_npde <= cfg.npde_tolerance
-                shrink = incumbent_covered and trial_for != best_key and len(self.population) + len(weak) > 1
-                if shrink:
-                    if not weak:
-                        weakest = min(self.population, key=lambda s: contrib[s.key])
-                        self._remove_species(weakest)
-                        self.events.append((self.iteration, "trial", len(self.population), current))
-                    trial_for, since_best = best_key, -cfg.stop.patience
-                for sp in self.population:  # lines 18-19: diversification
-                    sp.es.double_step()
-                covered = cfg.npde_tolerance > 0 and self.network_npde() <= cfg.npde_tolerance
-                if not (covered or shrink) and self._add_species():  # lines 20-21
-                    self.events.append((self.iteration, "add", len(self.population), current))
-                npde_by_iteration[-1] = self.network_npde()
-                last_change = self.iteration
-        return PlacementResult(algorithm="cc", npde=best_npde, sensors=best_layout, evaluations=self.evaluations,
-                               iterations=self.iteration, wall_time_s=time.perf_counter() - t0, seed=self.seed,
-                               history=self.history, stop_reason=stop_reason, events=self.events)
+        self.best_npde, self.best_layout, self._best_key = math.inf, [], (math.inf, math.inf, math.inf)
+        self._npde_by_iteration = [self.network_npde()]
+        self._since_best, self._last_change, self.stop_reason = 0, 0, ""
+        self._best_network = math.inf  # lowest NPDE of 𝔋 so far, feasible or not: the stop rule's "best solution"
+        self._trial_for = None  # the incumbent a removal trial was last made for: one trial per incumbent
+
+    def step(self) -> bool:
+        """One pass of the main loop (lines 4-21); True when a stop rule fires (line 3)."""
+        cfg = self.config
+        for sp in list(self.population):  # line 4
+            # the parent's fitness against the current representatives of the others (a stale one would
+            # break the success rule)
+            sp.es.f = self.cache.score(sp.key, self.cache.densities[sp.key])
+            candidates = sp.es.ask()  # line 5: variate h^i with N(0, σ²C)
+            densities, fitness = [], []
+            for u in candidates:  # line 6: each candidate with 𝔋 \ h^i; a colliding pose is never taken
+                params = sp.type.from_unit(u)
+                if sp.type.feasible(params) and (self.apart is None or all(
+                        self.apart(sp.type, params, o.type, o.representative) for o in self.population
+                        if o is not sp)):
+                    d = self.evaluator.density(sp.sensor(u))
+                    densities.append(d)
+                    fitness.append(self.cache.score(sp.key, d))
+                    self.evaluations += 1
+                else:
+                    densities.append(None)
+                    fitness.append(math.inf)
+            if sp.es.tell(candidates, fitness):  # lines 7-13
+                self.cache.set(sp.key, densities[int(np.argmin(fitness))])
+        self.iteration += 1  # line 14: 𝔋 <- best of every species (the cache holds them)
+        current = self.network_npde()
+        self._npde_by_iteration.append(current)
+        self._since_best += 1
+        if current < self._best_network:
+            self._best_network, self._since_best = current, min(self._since_best, 0)
+        key = self._incumbent_key(current)
+        contrib = self.contributions() if key < self._best_key else None  # eq. (11), once per candidate best
+        if contrib is not None and self._feasible(contrib):
+            self.best_npde, self._best_key, self._since_best = current, key, min(self._since_best, 0)
+            self.best_layout = self._snapshot(contrib)
+            self.events.append((self.iteration, "best", len(self.population), current))
+        self.history.append([self.evaluations, min(self.best_npde, 1.0)])
+        if self.on_iteration is not None:
+            self.on_iteration(self)
+        self.stop_reason = cfg.stop.reason(since_best=self._since_best, evaluations=self.evaluations,
+                                           best=self.best_npde, iteration=self.iteration)
+        if self.stop_reason:
+            return True
+        if not cfg.fixed_n and self._stagnating(self._npde_by_iteration, self._last_change):  # line 15
+            contrib = self.contributions()
+            threshold = cfg.contribution_factor / len(self.population)  # T_c = 1/(4n)
+            weak = [s for s in self.population if contrib[s.key] < threshold]
+            for sp in weak:
+                self._remove_species(sp)  # lines 16-17: 𝔓 and 𝔋 lose the unproductive species
+                self.events.append((self.iteration, "remove", len(self.population), current))
+            # Beyond the paper (npde_tolerance > 0): once the incumbent covers the region, a stagnating
+            # network tries, once per incumbent, to do with one sensor fewer: it drops its weakest species
+            # if none was weak, does not grow back at once, and gets two patience windows to succeed.
+            incumbent_covered = cfg.npde_tolerance > 0 and self.best_npde <= cfg.npde_tolerance
+            shrink = incumbent_covered and self._trial_for != self._best_key and \
+                len(self.population) + len(weak) > 1
+            if shrink:
+                if not weak:
+                    weakest = min(self.population, key=lambda s: contrib[s.key])
+                    self._remove_species(weakest)
+                    self.events.append((self.iteration, "trial", len(self.population), current))
+                self._trial_for, self._since_best = self._best_key, -cfg.stop.patience
+            for sp in self.population:  # lines 18-19: diversification
+                sp.es.double_step()
+            covered = cfg.npde_tolerance > 0 and self.network_npde() <= cfg.npde_tolerance
+            if not (covered or shrink) and self._add_species():  # lines 20-21
+                self.events.append((self.iteration, "add", len(self.population), current))
+            self._npde_by_iteration[-1] = self.network_npde()
+            self._last_change = self.iteration
+        return False
+
+    def result(self) -> PlacementResult:
+        return PlacementResult(algorithm="cc", npde=self.best_npde, sensors=self.best_layout,
+                               evaluations=self.evaluations, iterations=self.iteration,
+                               wall_time_s=time.perf_counter() - self._t0, seed=self.seed, history=self.history,
+                               stop_reason=self.stop_reason, events=self.events)
+
+    def change_evaluator(self, evaluator: NPDEEvaluator) -> None:
+        """Beyond the paper's pseudo-code, for its closed loop (Sec. VI-B): the environment model changed, so the
+        species go on (their CMA-ES states are kept) against new samples and occluders. The representatives
+        are scored again and the incumbent is re-scored on the new model (an NPDE of the old one would not
+        compare)."""
+        self.evaluator = evaluator
+        self.cache = CachedNetwork(evaluator)
+        for sp in self.population:
+            self.cache.set(sp.key, evaluator.density(sp.sensor(sp.es.x)))
+            self.evaluations += 1
+        current = self.network_npde()
+        self._npde_by_iteration[-1] = current
+        self._best_network = current
+        if self.best_layout:
+            self.best_npde = score_layout(evaluator, self.best_layout)
+            self._best_key = (max(self.best_npde, self.config.npde_tolerance), len(self.best_layout), self.best_npde)
+
+    def remove_species_of(self, sensor_type: SensorType, keep: int) -> list[Species]:
+        """Keep at most `keep` species of a type (a robot of it failed): the least contributing ones go."""
+        mine = [sp for sp in self.population if sp.type is sensor_type]
+        contrib = self.contributions()
+        gone = sorted(mine, key=lambda sp: contrib[sp.key])[:max(0, len(mine) - keep)]
+        for sp in gone:
+            self._remove_species(sp)
+            self.events.append((self.iteration, "remove", len(self.population), self.network_npde()))
+        return gone
+
+    def remove_species(self, sp: Species) -> None:
+        """Drop one species (its representative proved unreachable); stagnation may add a new one later."""
+        self._remove_species(sp)
+        self.events.append((self.iteration, "remove", len(self.population), self.network_npde()))
 
     def _incumbent_key(self, npde_value: float) -> tuple[float, int, float]:
         """Order of layouts: NPDE clipped at the tolerance, then fewer sensors, then NPDE."""

@@ -33,11 +33,13 @@ def cast_rays(scene, origins: np.ndarray, directions: np.ndarray):
 
 
 class EmbreeVisibility:
-    """v(s, p) by occlusion rays from the camera centre to each sample point (lifted along its normal)."""
+    """v(s, p) by occlusion rays from the camera centre to each sample point (lifted along its normal by
+    `offset`: on a voxel map, about one voxel, so the map's own staircase does not hide its samples)."""
 
-    def __init__(self, V: np.ndarray, F: np.ndarray, points_W: np.ndarray, normals_W: np.ndarray):
+    def __init__(self, V: np.ndarray, F: np.ndarray, points_W: np.ndarray, normals_W: np.ndarray, *,
+                 offset: float = SURFACE_OFFSET):
         self.scene = ray_scene(V, F)
-        self.targets = (points_W + SURFACE_OFFSET * normals_W).astype(np.float32)
+        self.targets = (points_W + offset * normals_W).astype(np.float32)
 
     def __call__(self, camera: Camera, X_WC) -> np.ndarray:
         p_WC = as_matrix(X_WC)[:3, 3].astype(np.float32)

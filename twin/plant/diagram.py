@@ -49,9 +49,11 @@ def render_cameras(camera: Camera, *, max_width: int | None = None) -> tuple[Col
 
 
 def camera_pose_in_body(robot) -> RigidTransform:
-    """X_BC of a robot's camera: at its height, forward of the body, pitched up by camera_tilt_deg."""
+    """X_BC of a robot's camera: at its height, forward of the body, pitched up by camera_tilt_deg and turned
+    about its optical axis by camera_roll_deg (90: portrait)."""
     tilt = math.radians(robot.camera_tilt_deg)
-    R_BC = RotationMatrix(RollPitchYaw(0.0, -tilt, 0.0)) @ R_BC_LEVEL
+    R_BC = (RotationMatrix(RollPitchYaw(0.0, -tilt, 0.0)) @ R_BC_LEVEL
+            @ RotationMatrix.MakeZRotation(math.radians(robot.camera_roll_deg)))
     z = robot.camera_height if robot.type == "ground" else -abs(robot.camera_height)
     return RigidTransform(R_BC, [0.12 if robot.type == "ground" else 0.1, 0.0, z])
 
@@ -86,6 +88,7 @@ class Twin:
     robots: list[Robot]
     environment_instances: list = field(default_factory=list)
     meshcat: object = None
+    visualizer: object = None  # the MeshcatVisualizer, when built with Meshcat (its recordings: replay.html)
 
     def robot(self, name: str) -> Robot:
         return next(r for r in self.robots if r.name == name)
@@ -226,11 +229,12 @@ def build_twin(scenario, *, meshcat=None, file=None, sensor_max_width: int | Non
         builder.ExportOutput(sensor.depth_image_32F_output_port(), f"{name}_depth")
         robots.append(Robot(name, spec, body, sensor, X_BC, camera))
     # 6. visualisation, only when asked
+    visualizer = None
     if meshcat is not None:
         from pydrake.geometry import MeshcatVisualizer
-        MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat)
+        visualizer = MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat)
     diagram = builder.Build()
-    return Twin(diagram, plant, scene_graph, robots, env, meshcat)
+    return Twin(diagram, plant, scene_graph, robots, env, meshcat, visualizer)
 
 
 def set_robot_pose(twin: Twin, plant_context, robot: Robot, params) -> None:

@@ -68,3 +68,44 @@ class TwinView:
                 self.meshcat.AddSlider("NPDE", 0.0, 1.0, 1e-4, float(npde))
                 self._slider = True
             self.meshcat.SetSliderValue("NPDE", float(npde))
+
+
+GREY = (0.62, 0.62, 0.62)
+
+
+def voxel_mesh(centres: np.ndarray, size: float) -> tuple[np.ndarray, np.ndarray]:
+    """Cubes of edge `size` at `centres` (K, 3): vertices (8K, 3) and triangles (12K, 3), one colour per cube
+    (cubes share no vertices)."""
+    from .geometry import box_triangles
+    V0, F0 = box_triangles((size, size, size))
+    K = len(centres)
+    V = (centres[:, None, :] + V0[None]).reshape(-1, 3)
+    F = (F0[None] + 8 * np.arange(K)[:, None, None]).reshape(-1, 3)
+    return V, F
+
+
+def draw_map(meshcat: Meshcat, centres: np.ndarray, size: float, rgb: np.ndarray, path: str = "/twin/map") -> None:
+    """The map's occupied voxels as one triangle mesh (one object: thousands of voxels stay fast), rgb (K, 3)
+    in [0, 1] per voxel."""
+    if not len(centres):
+        meshcat.Delete(path)
+        return
+    V, F = voxel_mesh(np.asarray(centres, float), size * 0.98)
+    colours = np.repeat(np.asarray(rgb, float), 8, axis=0)
+    meshcat.SetTriangleColorMesh(path, V.T, F.T, colours.T)
+
+
+def draw_frusta(meshcat: Meshcat, cameras: list, path: str = "/twin/frusta", depth: float = 0.6) -> None:
+    """[(camera, X_WC), ...] as viewing pyramids."""
+    meshcat.Delete(path)
+    for k, (camera, X_WC) in enumerate(cameras):
+        start, end = frustum_segments(camera, X_WC, depth)
+        meshcat.SetLineSegments(f"{path}/{k}", start, end, 1.5, Rgba(0.1, 0.4, 0.9, 1.0))
+
+
+def show_npde(meshcat: Meshcat, value: float, name: str = "NPDE") -> None:
+    """The current NPDE in Meshcat's control panel."""
+    try:
+        meshcat.SetSliderValue(name, float(value))
+    except Exception:  # the slider does not exist yet (pydrake raises for an unknown control)
+        meshcat.AddSlider(name, 0.0, 1.0, 1e-4, float(value))

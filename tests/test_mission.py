@@ -1,0 +1,99 @@
+"""The closed loop in an initially unknown environment (twin/mission.py, `twin run --map unknown`)."""
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from twin.cli import main
+from twin.mission import Mission, parse_failures, self_filter, FleetRobot
+
+ROOT = Path(__file__).resolve().parents[1]
+MUSEUM = str(ROOT / "scenarios/museum.yaml")
+SHORT = "{region: {samples: 300}, mission: {max_rounds: 2, cc_iterations: 10}}"
+
+
+def test_parse_failures_reads_robot_at_time_and_refuses_the_rest():
+    assert parse_failures(["aerial_0@30", "ground_1@2.5"]) == [("aerial_0", 30.0), ("ground_1", 2.5)]
+    for bad in ("aerial_0", "@3", "aerial_0@soon"):
+        with pytest.raises(ValueError, match="ROBOT@SECONDS"):
+            parse_failures([bad])
+
+
+def test_self_filter_drops_points_on_the_fleets_own_bodies():
+    robots = [FleetRobot("g", "ground", None, None, np.array([0.0, 0.0, 0.0])),
+              FleetRobot("a", "aerial", None, None, np.array([2.0, 0.0, 1.5, 0.0]))]
+    p = np.array([[0.1, 0.0, 0.3],  # on the ground robot
+                  [0.1, 0.0, 1.2],  # above it: kept
+                  [2.0, 0.2, 1.5],  # on the aerial robot
+                  [3.0, 0.0, 1.5]])  # kept
+    np.testing.assert_array_equal(self_filter(p, robots), p[[1, 3]])
+
+
+@pytest.mark.slow
+def test_unknown_museum_run_maps_moves_and_covers_without_collisions(tmp_path):
+    """End to end at a reduced budget: the map is good, nobody collides, the painting is largely covered, and
+    every output is written (map.bt reloads as the same map)."""
+    out = tmp_path / "u"
+    text = "{region: {samples: 400}, mission: {max_rounds: 5}}"
+    assert main(["run", MUSEUM, "--out", str(out), "--seed", "1", "--quiet", "--scenario-text", text]) == 0
+    rec = json.loads((out / "result.json").read_text())
+    assert rec["complete"] and rec["map"] == "unknown"
+    assert rec["collisions"] == {"robot_environment": 0, "robot_robot": 0}
+    assert rec["npde"] < 0.15, rec["rounds"]
+    assert rec["map_quality"]["precision"] >= 0.9 and rec["map_quality"]["recall"] >= 0.8
+    assert sum(rec["travel_m"].values()) > 1.0 and rec["sim_time_s"] > 0
+    assert set(rec["timings_s"]) == {"optimise", "plan", "simulate", "map"}
+    for name in ("map.bt", "coverage.png", "replay.html", "scene.html"):
+        assert (out / name).stat().st_size > 1000, name
+    assert any((out / "views").iterdir())
+    from twin.perception.octomap_map import OccupancyMap
+    reloaded = OccupancyMap.read(out / "map.bt")
+    assert reloaded.stats()["occupied_voxels"] == rec["map_stats"]["occupied_voxels"]
+
+
+@pytest.mark.slow
+def test_a_failed_robot_stops_and_the_run_completes_from_a_saved_map(tmp_path):
+    """--map PATH.bt (pre-loaded) and --fail: the failed robot never moves after T and is not in the layout."""
+    first = tmp_path / "first"
+    assert main(["run", MUSEUM, "--out", str(first), "--seed", "2", "--quiet", "--scenario-text", SHORT]) == 0
+    out = tmp_path / "fault"
+    assert main(["run", MUSEUM, "--map", str(first / "map.bt"), "--fail", "aerial_0@0.5", "--out", str(out),
+                 "--seed", "2", "--quiet", "--scenario-text", SHORT]) == 0
+    rec = json.loads((out / "result.json").read_text())
+    assert rec["complete"] and rec["failed_robots"] == ["aerial_0"]
+    assert "aerial_0" not in {s["robot"] for s in rec["sensors"]}
+    assert rec["travel_m"]["aerial_0"] < 0.01  # it stopped before it could go anywhere
+    assert any(e["event"] == "failure" for e in rec["events"])
+    assert rec["collisions"] == {"robot_environment": 0, "robot_robot": 0}
+
+
+def test_ctrl_c_writes_the_run_so_far_marked_incomplete(tmp_path, monkeypatch):
+    calls = {"n": 0}
+    original = Mission.optimise
+
+    def interrupted(self, iterations):
+        calls["n"] += 1
+        if calls["n"] == 2:
+            raise KeyboardInterrupt
+        return original(self, iterations)
+
+    monkeypatch.setattr(Mission, "optimise", interrupted)
+    out = tmp_path / "int"
+    assert main(["run", MUSEUM, "--out", str(out), "--seed", "3", "--quiet", "--scenario-text", SHORT]) == 130
+    rec = json.loads((out / "result.json").read_text())
+    assert rec["complete"] is False and rec["stop_reason"] == "interrupted"
+    assert len(rec["rounds"]) == 1 and (out / "map.bt").exists()
+
+
+@pytest.mark.parametrize("argv, expected", [
+    (["--fail", "aerial_0"], "ROBOT@SECONDS"),
+    (["--fail", "nobody@3"], "no such robot"),
+    (["--map", "missing.bt"], "existing OctoMap .bt"),
+])
+def test_bad_mission_arguments_give_one_line_and_status_2(tmp_path, capsys, argv, expected):
+    out = tmp_path / "bad"
+    assert main(["run", MUSEUM, "--out", str(out), "--quiet", *argv]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and expected in err, err
+    assert not (out / "result.json").exists()

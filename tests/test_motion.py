@@ -1,0 +1,309 @@
+"""twin.motion: planning through an occupancy map, trapezoid trajectories, deconfliction by start delays."""
+import math
+import time
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from twin.motion.deconflict import min_separation, prioritised_schedule, robot_distance
+from twin.motion.planner import (MapWorld, PlanningStats, close_voxels, drop_isolated_voxels, merge_voxels,
+                                 plan_path, voxel_boxes)
+from twin.motion.trajectory import trapezoid_trajectory, wrap_angle
+
+RES = 0.1
+ROOT = Path(__file__).resolve().parents[1]
+
+# A wall across the room (y in [-0.08, 0.07]: off the voxel grid, so the voxels over-cover it) with a doorway
+# x in [-0.63, 0.57] up to z = 1.6; the wall reaches the top of the bounds, so aerial robots need the door too.
+WALL_BOXES = [((-3.5, -0.08, 0.0), (-0.63, 0.07, 2.5)), ((0.57, -0.08, 0.0), (3.5, 0.07, 2.5)),
+              ((-0.63, -0.08, 1.6), (0.57, 0.07, 2.5))]
+CLOSED_WALL = [((-3.5, -0.08, 0.0), (3.5, 0.07, 2.5))]
+BOUNDS = dict(bounds_lo=[-3.4, -3.4, 0.0], bounds_hi=[3.4, 3.4, 2.5])
+
+
+def voxelise_boxes(boxes, res=RES):
+    """Centres of every cell overlapping one of the solid boxes, plus the floor layer an OctoMap marks for the
+    surface z = 0 (keys z = 0, centres z = res / 2)."""
+    keys = []
+    for lo, hi in boxes:
+        k_lo = np.floor(np.array(lo) / res + 1e-6).astype(int)
+        k_hi = np.ceil(np.array(hi) / res - 1e-6).astype(int)
+        axes = [np.arange(a, b) for a, b in zip(k_lo, k_hi)]
+        keys.append(np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3))
+    i, j = np.meshgrid(np.arange(-35, 35), np.arange(-35, 35), indexing="ij")
+    keys.append(np.column_stack([i.ravel(), j.ravel(), np.zeros(i.size, int)]))
+    return (np.unique(np.concatenate(keys), axis=0) + 0.5) * res
+
+
+def point_box_distance(p, lo, hi):
+    """(N,) Euclidean distance from points p (N, 3) to a solid axis-aligned box (0 inside)."""
+    return np.linalg.norm(np.maximum(np.maximum(np.array(lo) - p, p - np.array(hi)), 0.0), axis=1)
+
+
+def true_clearance(kind, Q, boxes):
+    """(N,) distance from the robot's true shape to the true boxes (and, for aerial robots, the floor z = 0).
+    A ground cylinder and a box are both (planar set) x (z interval), so their distance separates exactly."""
+    Q = np.asarray(Q)
+    if kind == "aerial":
+        d = [Q[:, 2] - 0.3]
+        d += [point_box_distance(Q[:, :3], lo, hi) - 0.3 for lo, hi in boxes]
+        return np.min(d, axis=0)
+    d = [np.full(len(Q), np.inf)]
+    for lo, hi in boxes:
+        if hi[2] <= 1e-9:  # the floor it drives on
+            continue
+        p = np.column_stack([Q[:, :2], np.zeros(len(Q))])
+        d_xy = point_box_distance(p, (lo[0], lo[1], 0), (hi[0], hi[1], 0))
+        d_z = max(lo[2] - 0.5, 0.0)
+        inside = (d_xy < 0.2) & (d_z == 0.0)
+        d.append(np.where(inside, d_xy - 0.2, np.hypot(np.maximum(d_xy - 0.2, 0.0), d_z)))
+    return np.min(d, axis=0)
+
+
+def sdf_boxes(path):
+    """(lo, hi) of every axis-aligned <collision> box of an SDF model welded at the origin."""
+    boxes = []
+    for c in ET.parse(path).getroot().iter("collision"):
+        size = c.find("geometry/box/size")
+        if size is None:
+            continue
+        xyz = np.array(c.find("pose").text.split()[:3], float)
+        half = np.array(size.text.split(), float) / 2
+        boxes.append((tuple(xyz - half), tuple(xyz + half)))
+    return boxes
+
+
+@pytest.fixture(scope="module")
+def door_world():
+    return MapWorld(voxelise_boxes(WALL_BOXES), RES, **BOUNDS)
+
+
+# --- voxels -> boxes -------------------------------------------------------------------------------------------
+
+def test_merged_boxes_cover_exactly_the_voxels_with_fewer_boxes():
+    rng = np.random.default_rng(3)
+    blobs = [rng.integers(-5, 5, 3) + np.stack(np.meshgrid(*[np.arange(n) for n in rng.integers(1, 6, 3)],
+                                                            indexing="ij"), -1).reshape(-1, 3) for _ in range(20)]
+    ijk = np.unique(np.concatenate(blobs), axis=0)
+    lo, hi = merge_voxels(ijk)
+    cells = np.concatenate([np.stack(np.meshgrid(*[np.arange(a, b + 1) for a, b in zip(l, h)], indexing="ij"),
+                                     -1).reshape(-1, 3) for l, h in zip(lo, hi)])
+    assert len(cells) == len(ijk)  # disjoint boxes ...
+    assert {tuple(c) for c in cells} == {tuple(c) for c in ijk}  # ... covering exactly the voxels
+    assert len(lo) < len(ijk) / 3
+    # a solid slab of voxels is one box, centred on the slab, whatever the grid origin
+    g = np.stack(np.meshgrid(np.arange(30), np.arange(2), np.arange(25), indexing="ij"), -1).reshape(-1, 3)
+    p_WB, size = voxel_boxes((g + 0.5) * RES + [0.013, 0.0, 0.0], RES)
+    np.testing.assert_allclose(p_WB, [[1.513, 0.1, 1.25]], atol=1e-9)
+    np.testing.assert_allclose(size, [[3.0, 0.2, 2.5]], atol=1e-9)
+
+
+def test_closing_fills_gaps_no_robot_fits_through_and_keeps_wider_ones():
+    def slab(x0, x1):  # a wall x in [x0, x1] (cells), y, z in [0, 9]
+        g = np.stack(np.meshgrid(np.arange(x0, x1 + 1), np.arange(10), np.arange(10), indexing="ij"), -1)
+        return g.reshape(-1, 3)
+    narrow = close_voxels(np.concatenate([slab(0, 3), slab(6, 9)]))  # 2-voxel gap: filled
+    assert len(narrow) == 10 * 10 * 10
+    wide = close_voxels(np.concatenate([slab(0, 3), slab(7, 9)]))  # 3-voxel gap: kept
+    assert len(wide) == 7 * 10 * 10
+    speck = np.concatenate([slab(0, 3), [[20, 20, 20]]])
+    assert len(drop_isolated_voxels(speck)) == 4 * 10 * 10
+
+
+def test_floor_voxels_block_aerial_robots_but_not_ground_robots(door_world):
+    assert door_world.free("ground", [-2.0, -2.0, 1.0])  # standing on the floor layer
+    assert not door_world.free("ground", [-2.0, 0.0])  # inside the wall
+    assert not door_world.free("aerial", [-2.0, -2.0, 0.3, 0.0])  # the floor layer
+    assert door_world.free("aerial", [-2.0, -2.0, 1.0])
+    ok = door_world.free_many("aerial", [[0.0, 0.0, 1.0], [0.0, 0.0, 2.0], [-2.0, -2.0, 0.45]])
+    assert ok.tolist() == [True, False, False]  # door / lintel / within clearance of the floor voxels
+
+
+# --- planning --------------------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("kind,start,goal", [("ground", [-1.5, -2.0, 0.3], [2.0, 2.0, 0.0]),
+                                             ("aerial", [-1.5, -2.0, 1.0, 0.0], [2.0, 2.0, 1.8, 0.0])])
+def test_planned_trajectory_keeps_clearance_from_the_true_wall(door_world, kind, start, goal):
+    clearance = 0.1
+    stats = PlanningStats()
+    path = plan_path(door_world, kind, start, goal, clearance=clearance, rng=np.random.default_rng(0),
+                     stats=stats)
+    assert path is not None and stats.result == "roadmap"
+    np.testing.assert_allclose(path[0], start[:len(path[0])])
+    np.testing.assert_allclose(path[-1], goal[:len(path[0])])
+    traj = trapezoid_trajectory(path, v_max=0.5, a_max=0.5, yaw_start=start[-1], yaw_goal=goal[-1],
+                                yaw_rate_max=1.0)
+    ts = np.arange(traj.start_time(), traj.end_time(), 0.02 / 0.5)  # ≤ 2 cm of travel between samples
+    Q = traj.values(np.append(ts, traj.end_time()))
+    d = true_clearance(kind, Q, WALL_BOXES)
+    assert d.min() > 0 and d.min() >= clearance - RES
+    assert d.min() < 0.5  # it did go through the doorway, not around an open end
+    # the same rng gives the same path
+    again = plan_path(door_world, kind, start, goal, clearance=clearance, rng=np.random.default_rng(0))
+    np.testing.assert_array_equal(np.array(again), np.array(path))
+
+
+@pytest.mark.parametrize("kind,start,goal", [("ground", [-1.0, -2.0], [1.0, 2.0]),
+                                             ("aerial", [-1.0, -2.0, 1.0], [1.0, 2.0, 1.0])])
+def test_goal_behind_a_closed_wall_gives_none(kind, start, goal):
+    world = MapWorld(voxelise_boxes(CLOSED_WALL), RES, **BOUNDS)
+    stats = PlanningStats()
+    t = time.perf_counter()
+    path = plan_path(world, kind, start, goal, clearance=0.1, rng=np.random.default_rng(1), samples=300,
+                     rounds=2, stats=stats)
+    assert path is None and stats.result == "no path"
+    assert time.perf_counter() - t < 10
+    # a goal inside the wall: None at once
+    assert plan_path(world, kind, start, [0.0, 0.0, 1.0][:len(goal)], clearance=0.1,
+                     rng=np.random.default_rng(1)) is None
+
+
+def test_a_start_within_the_clearance_is_left_by_the_shortest_straight_move(door_world):
+    start = np.array([-2.0, -0.35])  # 0.07 m from the wall's voxels: inside the 0.1 m clearance
+    assert not door_world.free("ground", start)
+    stats = PlanningStats()
+    path = plan_path(door_world, "ground", start, [-2.0, -2.0], clearance=0.1, rng=np.random.default_rng(0),
+                     stats=stats)
+    assert path is not None and 0 < stats.escape_m <= 0.1
+    assert door_world.free_many("ground", np.array(path[1:])).all()
+    assert path[1][1] < start[1]  # pushed away from the wall
+
+
+# --- trajectories ----------------------------------------------------------------------------------------------
+
+def test_trapezoid_trajectory_respects_limits_stops_at_vertices_and_faces_its_way():
+    P = [np.array(p) for p in ([0.0, 0.0], [2.0, 0.0], [2.0, 0.3], [-1.0, 1.0])]
+    v_max, a_max, w_max = 0.5, 0.4, 1.0
+    traj = trapezoid_trajectory(P, v_max=v_max, a_max=a_max, yaw_start=0.5, yaw_goal=-3.0, yaw_rate_max=w_max,
+                                t0=1.0)
+    h = 1e-3
+    ts = np.arange(traj.start_time(), traj.end_time() + h, h)
+    Q = traj.values(ts)
+    V = np.diff(Q, axis=0) / h
+    speed = np.linalg.norm(V[:, :2], axis=1)
+    assert speed.max() <= v_max * (1 + 1e-6) and speed.max() > 0.99 * v_max  # the 2 m leg reaches v_max
+    A = np.diff(Q[:, :2], 2, axis=0) / h**2
+    assert np.linalg.norm(A, axis=1).max() <= a_max * (1 + 1e-6)
+    assert np.abs(V[:, 2]).max() <= w_max * (1 + 1e-6)
+    # never turning while driving, and driving forward: heading = yaw
+    moving = speed > 1e-3
+    assert np.abs(V[moving, 2]).max() < 1e-6
+    heading = np.arctan2(V[moving, 1], V[moving, 0])
+    assert np.abs(wrap_angle(heading - Q[1:][moving, 2])).max() < 1e-3
+    # at rest at every vertex (turns happen there), and at rest at both ends
+    dq = traj.polynomial.derivative(1)
+    at_vertex = 0
+    for t in traj.polynomial.get_segment_times():
+        if min(np.linalg.norm(traj.value(t)[:2] - v) for v in P) < 1e-9:
+            assert np.linalg.norm(dq.value(t)[:2]) < 1e-9
+            at_vertex += 1
+    assert at_vertex >= 2 * len(P)
+    assert np.linalg.norm(dq.value(traj.start_time())) < 1e-9 and np.linalg.norm(dq.value(traj.end_time())) < 1e-9
+    # ends at the goal, holds start before t0 and goal after the end
+    np.testing.assert_allclose(traj.value(traj.end_time() + 5)[:2], P[-1], atol=1e-12)
+    assert abs(wrap_angle(traj.value(traj.end_time())[2] + 3.0)) < 1e-9
+    np.testing.assert_allclose(traj.value(0.0), [0.0, 0.0, 0.5])
+    assert traj.start_time() == 1.0
+    assert traj.length() == pytest.approx(2.0 + 0.3 + math.hypot(3.0, 0.7))
+    late = traj.delayed(2.5)
+    np.testing.assert_allclose(late.value(4.0), traj.value(1.5))
+
+
+def test_turns_take_the_short_way_across_pi():
+    # facing +3.0 rad, the segment heads to -3.0 rad: 0.28 rad counter-clockwise, not 6 rad clockwise
+    u = np.array([math.cos(-3.0), math.sin(-3.0)])
+    traj = trapezoid_trajectory([[0, 0], u], v_max=1.0, a_max=1.0, yaw_start=3.0, yaw_goal=-3.0,
+                                yaw_rate_max=1.0)
+    yaw = traj.values(np.linspace(traj.start_time(), traj.end_time(), 2000))[:, 2]
+    assert yaw.min() >= 3.0 - 1e-9 and yaw.max() <= 2 * math.pi - 3.0 + 1e-9
+    aerial = trapezoid_trajectory([[0, 0, 1], [0, 0, 2]], v_max=1.0, a_max=1.0, yaw_start=1.0, yaw_goal=1.0,
+                                  yaw_rate_max=1.0)
+    assert aerial.kind == "aerial" and aerial.duration() == pytest.approx(2.0)  # climbs without turning
+
+
+# --- deconfliction ---------------------------------------------------------------------------------------------
+
+def test_robot_distance_analytic_cases():
+    assert robot_distance("ground", [0, 0, 0], "ground", [1, 0, 2]) == pytest.approx(0.6)
+    assert robot_distance("aerial", [0, 0, 1.2], "ground", [0, 0]) == pytest.approx(1.2 - 0.5 - 0.3)
+    assert robot_distance("ground", [0, 0], "aerial", [1, 0, 0.25, 0]) == pytest.approx(1 - 0.2 - 0.3)
+    assert robot_distance("ground", [0, 0], "aerial", [0.5, 0, 0.9]) == pytest.approx(0.5 - 0.3)  # top rim
+    assert robot_distance("aerial", [0, 0, 1], "aerial", [0, 0.8, 1]) == pytest.approx(0.2)
+    assert robot_distance("ground", [0, 0], "ground", [0, 0]) == pytest.approx(-0.4)
+    assert robot_distance("ground", [0, 0], "aerial", [0, 0, 0.35]) < -0.3  # centre inside the cylinder
+
+
+def _straight(a, b, **kw):
+    return trapezoid_trajectory([np.array(a, float), np.array(b, float)], v_max=0.5, a_max=0.5,
+                                yaw_start=math.atan2(b[1] - a[1], b[0] - a[0]), yaw_goal=0.0, yaw_rate_max=1.0,
+                                **kw)
+
+
+def test_crossing_robots_keep_the_margin_after_scheduling():
+    trajs = {"A": _straight([-2, 0], [2, 0]), "B": _straight([0, -2], [0, 2]),
+             "C": _straight([-2, -2, 1.3], [2, 2, 1.3])}  # the drone passes well above both
+    kinds = {"A": "ground", "B": "ground", "C": "aerial", "S": "ground"}
+    static = {"S": [3.0, -3.0, 0.0]}
+    before, _ = min_separation(trajs, kinds, static, dt=0.05)
+    assert before < 0  # they would collide in the middle
+    margin = 0.2
+    out, failed = prioritised_schedule(trajs, kinds, static, margin=margin, dt=0.05)
+    assert failed == []
+    after, _ = min_separation(out, kinds, static, dt=0.02)
+    assert after >= margin - 1e-3  # sampled more finely than it was scheduled
+    assert out["A"].start_time() == 0.0 and out["B"].start_time() > 0.0
+    assert out["C"].start_time() == 0.0  # 1.3 - 0.5 - 0.3 = 0.5 m above the ground robots: no wait
+
+
+def test_a_robot_that_no_delay_can_save_stays_put_and_is_reported():
+    # B moves along the line A drives through: whenever A passes, B is somewhere on it
+    trajs = {"A": _straight([-2, 0], [2, 0]), "B": _straight([0, 0], [1, 0]), "C": _straight([0, 1], [0, 3])}
+    kinds = {"A": "ground", "B": "ground", "C": "ground"}
+    out, failed = prioritised_schedule(trajs, kinds, {}, margin=0.2, max_delay=20.0)
+    assert failed == ["B"]
+    np.testing.assert_allclose(out["B"].value(100.0)[:2], [0, 0])
+    # C starts 1 m from B's hold (0.6 m gap) and drives away: scheduled at once
+    assert out["C"].start_time() == 0.0
+
+
+# --- the museum of scenarios/museum.yaml -----------------------------------------------------------------------
+
+def test_museum_paths_across_the_room_keep_clear_of_the_true_boxes():
+    from twin.perception.quality import voxelise_triangles
+    from twin.pipeline3d import build_problem3d
+    from twin.scenario import load_scenario
+    problem = build_problem3d(load_scenario(ROOT / "scenarios" / "museum.yaml"), seed=0)
+    occ = (voxelise_triangles(problem.V, problem.F, RES) + 0.5) * RES  # surface voxels of the true triangles
+    truth = sdf_boxes(ROOT / "models" / "museum" / "museum.sdf")
+    t = time.perf_counter()
+    world = MapWorld(occ, RES, bounds_lo=[-3.9, -2.9, 0.0], bounds_hi=[3.9, 2.9, 3.0])
+    report = [f"{len(occ)} voxels"]
+    for kind, start, goal in [("ground", [-3.0, -2.3, 0.0], [3.0, 2.3, 1.5]),  # behind the bench
+                              ("aerial", [1.0, -2.3, 1.0, 1.57], [-3.3, 2.3, 1.2, 0.0])]:  # line hits the plinth
+        stats = PlanningStats()
+        path = plan_path(world, kind, start, goal, clearance=0.1, rng=np.random.default_rng(0), stats=stats,
+                         z_bounds=(0.5, 3.0))
+        assert path is not None and stats.result == "roadmap", (kind, stats)
+        traj = trapezoid_trajectory(path, v_max=0.5, a_max=0.5, yaw_start=start[-1], yaw_goal=goal[-1],
+                                    yaw_rate_max=1.0)
+        d = true_clearance(kind, traj.values(np.arange(0.0, traj.end_time(), 0.04)), truth)
+        assert d.min() >= 0.1 - RES
+        report.append(f"{kind}: {world.num_boxes(kind)} boxes, build {stats.build_s:.2f} s, plan "
+                      f"{stats.total_s - stats.build_s:.2f} s ({stats.nodes} nodes, {len(path)} vertices, "
+                      f"{traj.length():.1f} m, true clearance {d.min():.2f} m)")
+    print("museum: " + "; ".join(report) + f"; total {time.perf_counter() - t:.2f} s")
+
+
+def test_reordering_lets_a_robot_in_the_way_leave_first():
+    # B stands on A's path and needs 3 s to turn round before it leaves: A, first, would run into it
+    b = trapezoid_trajectory([np.array([1.5, 0.0]), np.array([1.5, 2.0])], v_max=0.5, a_max=0.5,
+                             yaw_start=-math.pi / 2, yaw_goal=0.0, yaw_rate_max=1.0)
+    trajs = {"A": _straight([0, 0], [3, 0]), "B": b}
+    kinds = {"A": "ground", "B": "ground"}
+    _, failed = prioritised_schedule(trajs, kinds, {}, margin=0.2)
+    assert failed == ["B"]
+    out, failed = prioritised_schedule(trajs, kinds, {}, margin=0.2, reorder=True)
+    assert failed == [] and out["B"].start_time() == 0.0 and out["A"].start_time() > 0.0
+    assert min_separation(out, kinds, {}, dt=0.02)[0] >= 0.2 - 1e-3

@@ -1,0 +1,692 @@
+"""The digital twin's closed loop in an initially unknown environment (Sec. VI-B, VII; `twin run --map unknown`).
+
+The Drake simulation plays the real world: robots are posed kinematically along their trajectories, their
+RgbdSensors render depth images of the true scene, and those images (with Kinect noise) are the only way the
+fleet learns the environment. The loop is the paper's:
+
+1. every robot captures where it starts (a turn on the spot), then one robot goes to the virtual camera's
+   position and acquires an initial model;
+2. CC runs `mission.cc_iterations` iterations on the map (region samples and occluders from the OctoMap);
+3. the robots drive and fly to the best layout (least travel within each type), capturing all the way; a path
+   the updated map shows blocked is replanned, an unreachable goal is marked infeasible for the optimiser;
+4. repeat until NPDE < target, no improvement over `optimiser.patience` iterations, or the round/time limits.
+
+Unknown space: transparent for visibility (samples only lie on mapped surfaces, occluders are mapped ones) and
+free for placement and motion, because the robots look where they go and replan as the map grows (a robot
+that saw nothing could not move at all under the conservative rule). Collisions are counted against the true
+geometry at every simulation step, so this choice is measured, not assumed.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+from scipy.spatial import cKDTree
+
+from .motion.deconflict import prioritised_schedule, robot_distance
+from .motion.planner import MapWorld, plan_path
+from .motion.trajectory import trapezoid_trajectory
+from .perception.cloud import depth_image_to_cloud_W
+from .perception.octomap_map import OccupancyMap
+from .perception.quality import map_quality
+from .pipeline import cc_config
+from .pipeline3d import Problem3D, robot_start
+from .placement.camera import pixel_density
+from .placement.cc import CooperativeCMA, StopCriteria
+from .placement.cost import Combination, NPDEEvaluator, Region, uniform_required_density
+from .placement.region3d import RegionError, sample_seen_surface, sample_surfaces_in_box
+from .placement.result import PlacedSensor, score_layout
+from .placement.species import RobotCamera
+from .placement.visibility import EmbreeVisibility, ray_scene
+from .plant.clearance import ClearanceChecker
+from .plant.diagram import ROBOT_RADIUS, pose_robots
+
+BLOCKED_RADIUS = 0.3  # m: an unreachable goal makes poses of that type this close to it infeasible
+
+
+class MissionError(RuntimeError):
+    """The mission cannot go on (e.g. the virtual camera sees no mapped surface); the run still writes out."""
+
+
+@dataclass
+class FleetRobot:
+    """A robot's state in the mission: where it is, whether it still works, how far it went."""
+
+    name: str
+    kind: str
+    spec: object
+    robot: object  # the plant's Robot (its sensor, X_BC, camera)
+    q: np.ndarray  # ground (x, y, yaw), aerial (x, y, z, yaw)
+    alive: bool = True
+    travelled: float = 0.0
+    goal: np.ndarray | None = None
+
+
+@dataclass
+class Timings:
+    optimise: float = 0.0
+    plan: float = 0.0
+    simulate: float = 0.0  # rendering the sensors and stepping the robots
+    map: float = 0.0  # noise, clouds, OctoMap insertion, the map's geometry
+
+    def to_json(self) -> dict:
+        return {k: round(v, 3) for k, v in self.__dict__.items()}
+
+
+@dataclass
+class MapProblem:
+    """The optimiser's view of the world on one map revision."""
+
+    region: Region
+    evaluator: NPDEEvaluator
+    revision: int
+
+
+def parse_failures(texts) -> list[tuple[str, float]]:
+    """`ROBOT@T` (sim seconds) -> [(robot, T)]; ValueError with the offending text."""
+    out = []
+    for text in texts or []:
+        name, sep, t = text.partition("@")
+        try:
+            if not sep or not name:
+                raise ValueError
+            out.append((name, float(t)))
+        except ValueError:
+            raise ValueError(f"--fail {text!r}: expected ROBOT@SECONDS, e.g. aerial_0@30") from None
+    return out
+
+
+def self_filter(p_WP: np.ndarray, robots: list[FleetRobot], margin: float = 0.1) -> np.ndarray:
+    """Drops the points that fall on the fleet's own bodies (the fleet knows where its robots are)."""
+    keep = np.ones(len(p_WP), bool)
+    for r in robots:
+        radius = ROBOT_RADIUS[r.kind] + margin
+        if r.kind == "ground":
+            near = (np.linalg.norm(p_WP[:, :2] - r.q[:2], axis=1) < radius) & (p_WP[:, 2] < 0.5 + margin)
+        else:
+            near = np.linalg.norm(p_WP - r.q[:3], axis=1) < radius
+        keep &= ~near
+    return p_WP[keep]
+
+
+def map_region(occ_map: OccupancyMap, problem: Problem3D, rng: np.random.Generator) -> tuple[Region, tuple]:
+    """Eq. (9) on the map: rays through the virtual camera's pixels hit the map's surface; normals by PCA of the
+    occupied voxels; the required density as in the known-map case. Returns the region and the map's (V, F)."""
+    V, F = occ_map.surface_triangles()
+    if not len(F):
+        raise MissionError("the map holds no surface yet")
+    rg = problem.scenario.region
+    scene = ray_scene(V, F)
+    try:
+        if rg.all_surfaces:
+            points, _ = sample_surfaces_in_box(V, F, rg.box, rg.samples, rng)
+        else:
+            points, _ = sample_seen_surface(scene, problem.virtual_camera, problem.X_WV, rg.samples, rng,
+                                            box=rg.box, max_rays_factor=20)
+    except RegionError as e:
+        raise MissionError(f"on the map, {e}") from None
+    normals = occ_map.surface_normals(points, problem.X_WV[:3, 3])
+    if rg.density is not None:
+        required = uniform_required_density(len(points), rg.density)
+    else:
+        required = pixel_density(problem.virtual_camera, problem.X_WV, points, normals)
+    return Region(points, normals, required), (V, F)
+
+
+class Mission:
+    """One closed-loop run. `run()` returns the result record; `record()` gives it at any time (Ctrl-C)."""
+
+    def __init__(self, problem: Problem3D, *, seed: int, initial_map: OccupancyMap | None = None,
+                 map_label: str = "unknown", failures=(), meshcat=None, log=None, live: bool = False):
+        self.problem, self.seed = problem, seed
+        self.scenario = problem.scenario
+        self.spec = problem.scenario.mission
+        self.rng = np.random.default_rng([seed, 4])
+        self.map = initial_map or OccupancyMap(self.spec.map_resolution, max_range=self._max_range())
+        self.map_label = map_label
+        self.failures = sorted(failures, key=lambda f: f[1])
+        self.log = log or (lambda *_: None)
+        twin = problem.twin
+        self.context = twin.diagram.CreateDefaultContext()
+        self.robots = []
+        for r in twin.robots:
+            q = robot_start(problem, r)
+            if q is None:
+                raise MissionError(f"robot {r.name} has no start pose: an unknown-map run needs fleet[].starts")
+            self.robots.append(FleetRobot(r.name, r.type, r.spec, r, np.asarray(q, float)))
+        names = {r.name for r in self.robots}
+        for name, _ in self.failures:
+            if name not in names:
+                raise ValueError(f"--fail {name}: no such robot (fleet: {', '.join(sorted(names))})")
+        self.truth = ClearanceChecker(twin, {k: 0.0 for k in ROBOT_RADIUS})  # bodies only: true collisions
+        self.t = 0.0
+        self.t_wall0 = time.perf_counter()
+        self.timings = Timings()
+        self.collisions = {"robot_environment": 0, "robot_robot": 0}
+        self._touching: set = set()
+        self.min_robot_distance = math.inf
+        self.rounds: list[dict] = []
+        self.history: list[list[float]] = []
+        self.events: list[dict] = []
+        self.evaluations = 0
+        self.blocked: dict[str, list[np.ndarray]] = {}  # kind -> unreachable goal positions
+        self.incumbent: list[tuple[object, np.ndarray]] = []  # (spec, params) of the last representatives
+        self.layout: dict[str, PlacedSensor] = {}  # robot -> the pose it holds in the layout
+        self._world = None
+        self._worlds: dict = {}
+        self._mp: MapProblem | None = None
+        self.cc: CooperativeCMA | None = None
+        self.types = self._map_types()
+        self.complete = False
+        self.stop_reason = ""
+        self.meshcat = meshcat
+        self.live = live and meshcat is not None
+        self._classes = None  # (sample points, Fig. 6 class) of the last evaluation on the map, for the view
+        self._npde_map = 1.0
+        self.visualizer = twin.visualizer
+        if self.visualizer is not None:
+            self.visualizer.StartRecording()
+
+    # --- the world's side: sensors and collisions -------------------------------------------------------
+    def _max_range(self) -> float:
+        return max(r.camera.range[1] for r in self.scenario.fleet)
+
+    def _type_of(self, r: FleetRobot) -> RobotCamera:
+        return next(t for t in self.problem.types if t.spec is r.spec)
+
+    def _pose_all(self) -> None:
+        pose_robots(self.problem.twin, self.context, {r.name: r.q for r in self.robots})
+        self.context.SetTime(self.t)
+
+    def capture(self, robots=None) -> None:
+        """Every working robot's depth image -> Kinect noise -> world cloud -> OctoMap (free space by rays)."""
+        t0 = time.perf_counter()
+        self._pose_all()
+        clouds = []
+        for r in robots or self.robots:
+            if not r.alive:
+                continue  # a failed robot's sensor is dark
+            img = self.problem.twin.diagram.GetOutputPort(f"{r.name}_depth").Eval(self.context)
+            depth = np.array(img.data, dtype=float)[:, :, 0]
+            intr = r.robot.sensor.default_depth_render_camera().core().intrinsics()
+            clouds.append((r, depth, intr))
+        t1 = time.perf_counter()
+        for r, depth, intr in clouds:
+            X_WC = self._type_of(r).X_WC(r.q)
+            # Kinect noise on the sampled pixels only (same distribution as noising the image, 50x cheaper)
+            cloud = depth_image_to_cloud_W(depth, intr.focal_x(), intr.focal_y(), intr.center_x(),
+                                           intr.center_y(), X_WC, rng=self.rng if self.spec.depth_noise else None)
+            cloud = self_filter(cloud, self.robots)
+            if len(cloud):
+                self.map.insert_cloud(cloud, X_WC[:3, 3])
+        self.timings.simulate += t1 - t0
+        self.timings.map += time.perf_counter() - t1
+
+    def _check_collisions(self) -> None:
+        """Against the true geometry: each robot's body with the environment, and every pair of robots."""
+        touching = set()
+        for r in self.robots:
+            if not self.truth.free(r.kind, r.q):
+                touching.add((r.name,))
+        for i, a in enumerate(self.robots):
+            for b in self.robots[i + 1:]:
+                d = robot_distance(a.kind, a.q, b.kind, b.q)
+                self.min_robot_distance = min(self.min_robot_distance, d)
+                if d <= 0:
+                    touching.add((a.name, b.name))
+        for contact in touching - self._touching:  # a new contact, not one that goes on
+            self.collisions["robot_environment" if len(contact) == 1 else "robot_robot"] += 1
+            self.events.append({"t": round(self.t, 2), "event": "collision", "robots": list(contact)})
+        self._touching = touching
+
+    def _publish(self) -> None:
+        if self.visualizer is not None:
+            self._pose_all()
+            self.problem.twin.diagram.ForcedPublish(self.context)
+        if self.live:
+            self._draw_live()
+
+    def _draw_live(self) -> None:
+        """Meshcat: the map's voxels (inside the region coloured as in Fig. 6, others grey), every working
+        robot's frustum and the NPDE on the map."""
+        from .plant.view import COLOURS, GREY, draw_frusta, draw_map, show_npde
+        centres = self.map.occupied_centers()
+        rgb = np.tile(GREY, (len(centres), 1))
+        if self._classes is not None and len(centres):
+            res = self.map.resolution
+            index = {tuple(k): i for i, k in enumerate(np.floor(centres / res).astype(int))}
+            points, cls = self._classes
+            for c in (2, 1, 0):  # a voxel with any unseen sample shows red
+                for key in map(tuple, np.floor(points[cls == c] / res).astype(int)):
+                    i = index.get(key)
+                    if i is not None:
+                        rgb[i] = np.array(COLOURS[c]) / 255.0
+        draw_map(self.meshcat, centres, self.map.resolution, rgb)
+        draw_frusta(self.meshcat, [(self._type_of(r).camera, self._type_of(r).X_WC(r.q))
+                                   for r in self.robots if r.alive])
+        show_npde(self.meshcat, self._npde_map)
+    # --- motion --------------------------------------------------------------------------------------------
+    def world(self, static: tuple = ()) -> MapWorld:
+        """The planning world of the current map revision, with the bodies of the `static` robots (those that
+        do not move now) as obstacles; rebuilt only when either changed."""
+        key = (self.map.revision, tuple((r.name, tuple(np.round(r.q[:3], 3))) for r in static))
+        cache = self._worlds
+        if key not in cache:
+            t0 = time.perf_counter()
+            lo = np.min([t.lower[:2] for t in self.problem.types], axis=0)
+            hi = np.max([t.upper[:2] for t in self.problem.types], axis=0)
+            z_hi = max([t.upper[2] for t in self.problem.types if t.kind == "aerial"] + [1.0])
+            occupied = self.map.occupied_centers()
+            if static:
+                occupied = np.vstack([occupied, self._body_voxels(static)])
+            cache.clear() if len(cache) > 4 else None
+            cache[key] = MapWorld(occupied, self.map.resolution, bounds_lo=np.array([lo[0], lo[1], 0.0]),
+                                  bounds_hi=np.array([hi[0], hi[1], z_hi + 0.5]))
+            self.timings.plan += time.perf_counter() - t0
+        self._world = cache[key]
+        return self._world
+
+    def _body_voxels(self, robots) -> np.ndarray:
+        """Voxel centres (on the map's grid) filling each robot's body grown by the robot margin."""
+        res, m = self.map.resolution, self.spec.robot_margin
+        out = []
+        for r in robots:
+            R = ROBOT_RADIUS[r.kind] + m
+            g = np.arange(-R, R + 1e-9, res / 2)
+            if r.kind == "ground":
+                X, Y, Z = np.meshgrid(g, g, np.arange(0.15, 0.5 + m + 1e-9, res / 2), indexing="ij")
+                inside = X ** 2 + Y ** 2 <= R ** 2
+                c = np.array([r.q[0], r.q[1], 0.0])
+            else:
+                X, Y, Z = np.meshgrid(g, g, g, indexing="ij")
+                inside = X ** 2 + Y ** 2 + Z ** 2 <= R ** 2
+                c = r.q[:3]
+            out.append(np.column_stack([X[inside], Y[inside], Z[inside]]) + c)
+        p = np.vstack(out)
+        return np.unique((np.floor(p / res) + 0.5) * res, axis=0)
+
+    def _plan(self, r: FleetRobot, goal: np.ndarray, static: tuple = ()):
+        t0 = time.perf_counter()
+        dims = 2 if r.kind == "ground" else 3
+        world = self.world(static)
+        path = plan_path(world, r.kind, r.q[:dims], goal[:dims], clearance=r.spec.clearance, rng=self.rng,
+                         z_bounds=None if r.kind == "ground" else r.spec.z_bounds)
+        traj = None
+        if path is not None:
+            speed = self.spec.ground_speed if r.kind == "ground" else self.spec.aerial_speed
+            traj = trapezoid_trajectory(path, v_max=speed, a_max=self.spec.acceleration, yaw_start=float(r.q[-1]),
+                                        yaw_goal=float(goal[-1]), yaw_rate_max=math.radians(self.spec.yaw_rate_deg),
+                                        t0=self.t)
+        self.timings.plan += time.perf_counter() - t0
+        return traj
+
+    def _blocked_ahead(self, r: FleetRobot, traj, tree) -> bool:
+        """Does the rest of the trajectory come closer to a mapped obstacle than the robot's body + half its
+        clearance?"""
+        if tree is None:
+            return False
+        ts = np.arange(self.t, traj.end_time(), 0.1)
+        if not len(ts):
+            return False
+        Q = np.array([traj.value(t) for t in ts])
+        need = ROBOT_RADIUS[r.kind] + 0.5 * r.spec.clearance
+        if r.kind == "ground":
+            P = np.column_stack([Q[:, :2], np.full(len(Q), 0.3)])
+            d, _ = tree.query(P, distance_upper_bound=need + 0.3)
+            return bool(np.any(d < need))
+        d, _ = tree.query(Q[:, :3], distance_upper_bound=need)
+        return bool(np.any(d < need))
+
+    def _obstacle_trees(self):
+        """KD-trees of the mapped obstacles as each robot kind sees them (ground robots ignore the floor and
+        anything above their body)."""
+        occ = self.map.occupied_centers()
+        res = self.map.resolution
+        ground = occ[(occ[:, 2] > 0.05 + res) & (occ[:, 2] < 0.6 + res)]
+        return {"ground": cKDTree(ground) if len(ground) else None, "aerial": cKDTree(occ) if len(occ) else None}
+
+    def move(self, goals: dict[str, np.ndarray]) -> list[str]:
+        """Drive/fly the robots to `goals` (robot -> params) at once; returns the robots that could not get there.
+        Captures every capture period, replans a robot whose path the new map blocks, injects faults."""
+        by_name = {r.name: r for r in self.robots}
+        trajs, failed = {}, []
+        static = tuple(r for r in self.robots if r.name not in goals)  # parked robots are obstacles
+        for name, goal in goals.items():
+            r = by_name[name]
+            r.goal = np.asarray(goal, float)
+            traj = self._plan(r, r.goal, static)
+            if traj is None:
+                failed.append(name)
+                self.events.append({"t": round(self.t, 2), "event": "no-path", "robot": name,
+                                    "why": getattr(self._world.last_stats, "result", "")})
+            else:
+                trajs[name] = traj
+        planned = set(trajs)
+        trajs, failed = self._schedule(trajs, failed)
+        for name in planned - set(trajs):
+            self.events.append({"t": round(self.t, 2), "event": "no-schedule", "robot": name})
+        next_capture = self.t + self.spec.capture_period_s
+        while trajs:
+            self.t += self.spec.step_s
+            t0 = time.perf_counter()
+            for name, traj in list(trajs.items()):
+                r = by_name[name]
+                q = np.asarray(traj.value(min(self.t, traj.end_time())), float)
+                r.travelled += float(np.linalg.norm(q[:-1] - r.q[:-1]))
+                r.q = q
+                if self.t >= traj.end_time():
+                    del trajs[name]
+            self._inject_faults(trajs)
+            self._check_collisions()
+            self.timings.simulate += time.perf_counter() - t0
+            if self.t >= next_capture - 1e-9:
+                next_capture += self.spec.capture_period_s
+                self.capture()
+                self._publish()
+                trees = self._obstacle_trees()
+                for name, traj in list(trajs.items()):
+                    r = by_name[name]
+                    if self._blocked_ahead(r, traj, trees[r.kind]):
+                        self.events.append({"t": round(self.t, 2), "event": "replan", "robot": name})
+                        new = self._plan(r, r.goal, static)  # from where it stands (it stops to replan)
+                        del trajs[name]
+                        if new is None:
+                            failed.append(name)
+                            self.events.append({"t": round(self.t, 2), "event": "no-path", "robot": name,
+                                                "why": getattr(self._world.last_stats, "result", "")})
+                        else:
+                            sched, bad = self._schedule({name: new}, [], moving=trajs)
+                            trajs.update(sched)
+                            failed += bad
+                            if bad:
+                                self.events.append({"t": round(self.t, 2), "event": "no-schedule", "robot": name})
+            if self.t > self.spec.max_sim_time_s:
+                self.stop_reason = "sim-time"
+                break
+        self.capture()
+        self._publish()
+        return failed
+
+    def _schedule(self, trajs: dict, failed: list, moving: dict | None = None):
+        """Prioritised deconfliction: robots already moving keep their trajectories and go first."""
+        moving = moving or {}
+        order = dict(moving)
+        order.update(trajs)
+        kinds = {r.name: r.kind for r in self.robots}
+        static = {r.name: r.q for r in self.robots if r.name not in order}
+        sched, bad = prioritised_schedule(order, kinds, static, margin=self.spec.robot_margin,
+                                          dt=self.spec.step_s, reorder=True)
+        return ({k: v for k, v in sched.items() if k in trajs and k not in bad},
+                failed + [b for b in bad if b in trajs])
+
+    def _inject_faults(self, trajs: dict) -> None:
+        while self.failures and self.failures[0][1] <= self.t:
+            name, t_fail = self.failures.pop(0)
+            r = next(r for r in self.robots if r.name == name)
+            if r.alive:
+                r.alive = False
+                trajs.pop(name, None)  # it stops where it is and its sensor goes dark
+                self.layout.pop(name, None)
+                self.events.append({"t": round(self.t, 2), "event": "failure", "robot": name})
+                self.log(f"  t={self.t:.1f} s: {name} failed; the others re-optimise")
+
+    def _handle_failures(self) -> None:
+        """A failed robot's type has one robot fewer: CC keeps at most that many species of it."""
+        for t in self.types:
+            alive = sum(1 for r in self.robots if r.spec is t.spec and r.alive)
+            if alive < t.max_count:
+                t.max_count = alive
+                if self.cc is not None:
+                    self.cc.remove_species_of(t, alive)
+
+    def _advance_idle(self, seconds: float) -> None:
+        """Time passes with nobody moving (turning on the spot is collision-free: the bodies are round)."""
+        self.t += seconds
+        self._inject_faults({})
+
+    # --- the optimiser's side ------------------------------------------------------------------------------
+    def _free_on_map(self, kind: str, params) -> bool:
+        q = np.asarray(params, float)
+        for p in self.blocked.get(kind, []):
+            if np.linalg.norm(q[:len(p)] - p) < BLOCKED_RADIUS:
+                return False
+        for r in self.robots:  # a failed robot is an obstacle where it stopped
+            if not r.alive and robot_distance(kind, q, r.kind, r.q) < self.spec.robot_margin:
+                return False
+        return self.world().free(kind, q)
+
+    def _apart(self, type_a, q_a, type_b, q_b) -> bool:
+        """Two robots' goal poses keep the robot margin (twice, so that they can pass each other)."""
+        return robot_distance(type_a.kind, q_a, type_b.kind, q_b) >= 2 * self.spec.robot_margin
+
+    def map_problem(self) -> MapProblem:
+        """The region and evaluator of the current map (samples re-drawn per map revision, seeded)."""
+        if self._mp is not None and self._mp.revision == self.map.revision:
+            return self._mp
+        t0 = time.perf_counter()
+        rng = np.random.default_rng([self.seed, 5, self.map.revision])
+        region, (V, F) = map_region(self.map, self.problem, rng)
+        o = self.scenario.optimiser
+        visibility = EmbreeVisibility(V, F, region.points_W, region.normals_W, offset=0.75 * self.map.resolution)
+        evaluator = NPDEEvaluator(region, combination=Combination(math.inf if o.combination == "max" else o.p),
+                                  visibility=visibility)
+        self.timings.map += time.perf_counter() - t0
+        self._mp = MapProblem(region, evaluator, self.map.revision)
+        return self._mp
+
+    def _map_types(self) -> list[RobotCamera]:
+        """The robot types as the optimiser sees them on the map: poses checked against the map's occupied
+        voxels (unknown space counts as free), unreachable goals and failed robots."""
+        types = []
+        for t in self.problem.types:
+            mt = RobotCamera(name=t.name, kind=t.kind, camera=t.camera, X_BC=t.X_BC,
+                             xy_bounds=[t.lower[:2], t.upper[:2]],
+                             z_bounds=None if t.kind == "ground" else [t.lower[2], t.upper[2]],
+                             max_count=t.max_count, free=self._free_on_map)
+            mt.spec = t.spec
+            types.append(mt)
+        return types
+
+    def optimise(self, iterations: int) -> list[tuple[object, PlacedSensor]]:
+        """Alg. 1 goes on for `iterations` iterations on the current map: one CC for the whole mission, its
+        species (and their CMA-ES states) carried over from round to round; when the map changed, the
+        representatives are scored again on it. Returns the representative set 𝔋 (line 14) as
+        (species, PlacedSensor); `self.cc.stop_reason` tells whether a stop rule fired."""
+        mp = self.map_problem()
+        t0 = time.perf_counter()
+        if self.cc is None:
+            o = self.scenario.optimiser
+            cfg = dataclasses.replace(cc_config(self.scenario), stop=StopCriteria(
+                patience=o.patience, target_npde=o.target_npde, max_evaluations=o.max_evaluations))
+            self.cc = CooperativeCMA(mp.evaluator, self.types, cfg, seed=int(np.random.default_rng(
+                [self.seed, 6]).integers(2 ** 31)), apart=self._apart)
+            self.cc.begin()
+            self._cc_revision = mp.revision
+        elif self._cc_revision != mp.revision:
+            self.cc.change_evaluator(mp.evaluator)
+            self._cc_revision = mp.revision
+        for _ in range(iterations):
+            if self.cc.step():
+                break
+        self.evaluations = self.cc.evaluations
+        self.timings.optimise += time.perf_counter() - t0
+        return [(sp, PlacedSensor(sp.type, sp.representative.copy())) for sp in self.cc.population]
+
+    def assign(self, sensors: list[PlacedSensor]) -> dict[str, PlacedSensor]:
+        """Within each type, the working robots take the poses of least total travel from where they are."""
+        out = {}
+        for spec in {id(s.sensor_type.spec): s.sensor_type.spec for s in sensors}.values():
+            poses = [s for s in sensors if s.sensor_type.spec is spec]
+            robots = [r for r in self.robots if r.spec is spec and r.alive]
+            cost = np.array([[np.linalg.norm(r.q[:-1] - p.params[:-1]) for p in poses] for r in robots])
+            rows, cols = linear_sum_assignment(cost)
+            out.update({robots[i].name: poses[j] for i, j in zip(rows, cols)})
+        return out
+
+    def achieved(self, evaluator=None) -> tuple[float, list[tuple[str, PlacedSensor]]]:
+        """The NPDE of the layout the robots actually hold (true geometry by default) and its sensors."""
+        evaluator = evaluator or self.problem.evaluator
+        placed = []
+        for name in sorted(self.layout):
+            r = next(r for r in self.robots if r.name == name)
+            t = self._type_of(r)
+            placed.append((name, PlacedSensor(t, r.q.copy())))
+        return score_layout(evaluator, [s for _, s in placed]), placed
+
+    def _remember_classes(self, mp: MapProblem, placed) -> None:
+        from .figures import coverage_classes
+        densities = [mp.evaluator.density(s.as_sensor()) for _, s in placed]
+        combined = mp.evaluator.combined(densities) if densities else np.zeros(mp.region.size)
+        self._classes = (mp.region.points_W, coverage_classes(mp.region.required, combined))
+        self._npde_map = mp.evaluator.npde_of_densities(densities) if densities else 1.0
+
+    # --- the loop ------------------------------------------------------------------------------------------
+    def explore(self) -> None:
+        """Alg. step 0 of Sec. VI-B: all robots look around where they start, then one goes to s_v's position."""
+        yaw_step = math.pi / 4
+        for _ in range(8):
+            for r in self.robots:
+                r.q[-1] = (r.q[-1] + yaw_step) % (2 * math.pi)
+            self._advance_idle(yaw_step / math.radians(self.spec.yaw_rate_deg))
+            self.capture()
+            self._publish()
+        p_WV = self.problem.X_WV[:3, 3]
+        z_V = self.problem.X_WV[:3, 2]
+        yaw = math.atan2(z_V[1], z_V[0]) % (2 * math.pi)
+        alive = [r for r in self.robots if r.alive]
+        explorer = min(alive, key=lambda r: (r.kind != "aerial", np.linalg.norm(r.q[:2] - p_WV[:2])))
+        t = self._type_of(explorer)
+        goal = None
+        for back in np.arange(0.0, 3.0, 0.25):  # at s_v, or as near as the robot fits, behind it along its axis
+            xy = p_WV[:2] - back * z_V[:2] / max(np.linalg.norm(z_V[:2]), 1e-9)
+            params = np.array([xy[0], xy[1], yaw]) if t.kind == "ground" else np.array([xy[0], xy[1], p_WV[2], yaw])
+            params = np.clip(params, t.lower, t.upper)
+            if self.world().free(t.kind, params):
+                goal = params
+                break
+        self.events.append({"t": round(self.t, 2), "event": "explore", "robot": explorer.name,
+                            "goal": None if goal is None else [round(float(v), 3) for v in goal]})
+        if goal is not None:
+            self.log(f"  t={self.t:.1f} s: {explorer.name} goes to the virtual camera's position")
+            if self.move({explorer.name: goal}):
+                self.log(f"  {explorer.name} could not reach it; mapping from where it stopped")
+        for pan in (-0.4, 0.8, -0.4):  # a glance to each side and back
+            explorer.q[-1] = (explorer.q[-1] + pan) % (2 * math.pi)
+            self._advance_idle(abs(pan) / math.radians(self.spec.yaw_rate_deg))
+            self.capture([explorer])
+
+    def run(self) -> dict:
+        o = self.scenario.optimiser
+        self.log(f"mission: {len(self.robots)} robots, map {self.map_label}, seed {self.seed}")
+        self.explore()
+        for k in range(self.spec.max_rounds):
+            try:
+                reps = self.optimise(self.spec.cc_iterations)
+            except MissionError as e:
+                self.stop_reason = str(e)
+                break
+            stopped = self.cc.stop_reason
+            # The paper sends the robots to the representative set 𝔋. Beyond it: when the incumbent (the best
+            # layout satisfying constraint (6), re-scored on this map) is better, they go there instead, so a
+            # round of exploration by the species (removals, diversification) never moves the fleet backwards.
+            sensors = [s for _, s in reps]
+            species = {id(s): sp for sp, s in reps}
+            evaluator = self.map_problem().evaluator
+            best = [PlacedSensor(s.sensor_type, s.params.copy()) for s in self.cc.best_layout]
+            if best and score_layout(evaluator, best) < score_layout(evaluator, sensors) - 1e-9:
+                sensors, species = best, {}
+            goals = self.assign(sensors)
+            unreachable = self.move({name: s.params for name, s in goals.items()})
+            for name in unreachable:
+                r = next(r for r in self.robots if r.name == name)
+                self.blocked.setdefault(r.kind, []).append(goals[name].params[:-1].copy())
+                self.events.append({"t": round(self.t, 2), "event": "unreachable", "robot": name,
+                                    "goal": [round(float(v), 3) for v in goals[name].params]})
+                sp = species.get(id(goals[name]))
+                if sp is not None and sp in self.cc.population:
+                    self.cc.remove_species(sp)  # its pose is infeasible now; CC may add another species
+            self.layout = {name: s for name, s in goals.items() if name not in unreachable
+                           and next(r for r in self.robots if r.name == name).alive}
+            self._handle_failures()
+            mp = self.map_problem()
+            npde_map, placed = self.achieved(mp.evaluator)
+            self._remember_classes(mp, placed)
+            npde_true, _ = self.achieved()
+            self.history.append([self.evaluations, npde_map])
+            self.rounds.append({"round": k + 1, "sim_time_s": round(self.t, 2),
+                                "wall_time_s": round(time.perf_counter() - self.t_wall0, 2),
+                                "cc_iterations": self.cc.iteration, "cc_best_npde": self.cc.best_npde,
+                                "npde_map": npde_map, "npde_true": npde_true,
+                                "robots": sorted(self.layout), "unreachable": unreachable,
+                                "map_occupied": self.map.stats()["occupied_voxels"]})
+            self.log(f"  round {k + 1}: t={self.t:.0f} s, NPDE map {npde_map:.4f} / true {npde_true:.4f}, "
+                     f"{len(self.layout)} robots, {time.perf_counter() - self.t_wall0:.0f} s wall")
+            if stopped:
+                self.stop_reason = {"target": "target", "no-improvement": "no-improvement"}.get(stopped, stopped)
+                break
+            if self.stop_reason == "sim-time":
+                break
+        else:
+            self.stop_reason = self.stop_reason or "rounds"
+        self.complete = True
+        return self.record()
+
+    def record(self) -> dict:
+        """The result as it stands (complete or not)."""
+        npde_true, placed = self.achieved()
+        try:
+            npde_map = self.achieved(self.map_problem().evaluator)[0]
+        except MissionError:
+            npde_map = 1.0
+        quality = map_quality(self.map, self.problem.V, self.problem.F, box=None)
+        return {
+            "npde": npde_true, "npde_map": npde_map, "map": self.map_label, "complete": self.complete,
+            "stop_reason": self.stop_reason or "interrupted",
+            "sensors": [s.to_json(name) for name, s in placed],
+            "evaluations": self.evaluations, "wall_time_s": time.perf_counter() - self.t_wall0,
+            "sim_time_s": self.t, "history": self.history, "seed": self.seed, "rounds": self.rounds,
+            "travel_m": {r.name: round(r.travelled, 3) for r in self.robots},
+            "collisions": dict(self.collisions), "min_robot_distance_m": self.min_robot_distance,
+            "failed_robots": [r.name for r in self.robots if not r.alive],
+            "map_stats": self.map.stats(), "map_quality": quality, "timings_s": self.timings.to_json(),
+            "events": self.events, "scenario": self.scenario.name, "visibility": "embree (map)",
+            "samples": self.scenario.region.samples,
+        }
+
+    def finish_recording(self) -> str | None:
+        """Meshcat's static page of the whole mission (replay.html), when there is a Meshcat."""
+        if self.visualizer is None:
+            return None
+        self.visualizer.StopRecording()
+        self.visualizer.PublishRecording()
+        return self.meshcat.StaticHtml()
+
+
+def write_mission_outputs(mission: Mission, out) -> dict:
+    """result.json, map.bt, coverage.png and views/ (on the true geometry, the robots where they stand),
+    scene.html (the final state) and replay.html (the whole mission), keeping whatever is already written."""
+    from pathlib import Path
+
+    from .pipeline import write_json
+    from .pipeline3d import write_pictures
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    rec = mission.record()
+    mission.map.write(out / "map.bt")
+    write_json(out / "result.json", rec)
+    _, placed = mission.achieved()
+    assigned = dict(placed)
+    view = None
+    if mission.meshcat is not None:
+        from .plant.view import TwinView
+        view = TwinView(mission.problem, mission.meshcat)
+    write_pictures(mission.problem, [s for _, s in placed], assigned, rec["npde"], out, view=view,
+                   robots_in_coverage=True, poses={r.name: r.q for r in mission.robots})
+    html = mission.finish_recording()
+    if html:
+        (out / "replay.html").write_text(html)
+    return rec

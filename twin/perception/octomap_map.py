@@ -1,0 +1,259 @@
+"""The robots' map of the unknown environment: an OctoMap (Hornung et al. 2013, the paper's [11]) via octomap-python.
+
+Voxel keys are integers k = floor(p_W / resolution) (per axis), the voxel of key k spans [k, k+1) * resolution and
+its centre is (k + 0.5) * resolution; this is OctoMap's own key minus 2^15. OctoMap prunes eight equal children
+into one bigger leaf; everything here that returns voxels expands such leaves back to `resolution`.
+"""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import octomap
+from scipy.spatial import cKDTree
+
+# Integer keys are packed into one int64 (21 bits per axis, offset to be non-negative) for sorted-array lookups.
+_BITS = 21
+_OFFSET = 1 << (_BITS - 1)
+
+# The six face directions of a voxel.
+_DIRECTIONS = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], np.int64)
+
+# PCA normals: neighbours within this many voxels; lattice points in a ball of radius 2.5 number 81.
+NORMAL_RADIUS_VOXELS = 2.5
+_NORMAL_K = 81
+_NORMAL_MIN_NEIGHBOURS = 6
+
+
+def pack_keys(k) -> np.ndarray:
+    """(N, 3) int voxel keys -> (N,) int64 codes, unique per key, for |k| < 2^20."""
+    k = np.asarray(k, np.int64) + _OFFSET
+    return (k[:, 0] << (2 * _BITS)) | (k[:, 1] << _BITS) | k[:, 2]
+
+
+def unpack_codes(codes) -> np.ndarray:
+    """Inverse of `pack_keys`: (N,) int64 codes -> (N, 3) int64 keys."""
+    codes = np.asarray(codes, np.int64)
+    mask = (1 << _BITS) - 1
+    return np.column_stack([codes >> (2 * _BITS), (codes >> _BITS) & mask, codes & mask]) - _OFFSET
+
+
+def contains(sorted_codes: np.ndarray, codes: np.ndarray) -> np.ndarray:
+    """(N,) bool: which of `codes` occur in the sorted array `sorted_codes`."""
+    if len(sorted_codes) == 0:
+        return np.zeros(len(codes), bool)
+    i = np.minimum(np.searchsorted(sorted_codes, codes), len(sorted_codes) - 1)
+    return sorted_codes[i] == codes
+
+
+class OccupancyMap:
+    """An `octomap.OcTree` of edge `resolution` (m), filled by ray insertion of point clouds (free space along
+    each beam up to `max_range` m, occupied at its end point). `revision` counts the inserts; the voxel sets
+    derived from the tree are cached per revision."""
+
+    def __init__(self, resolution=0.1, *, max_range=5.0):
+        self.resolution = float(resolution)
+        self.max_range = float(max_range)
+        self.revision = 0
+        self.tree = octomap.OcTree(self.resolution)
+        self._cache = {}
+        self._cache_revision = -1
+
+    # -- updates ---------------------------------------------------------------------------------------------
+    def insert_cloud(self, p_WP, p_WS, *, discretize=False) -> None:
+        """Insert the end points p_WP (N, 3) of beams from the sensor origin p_WS (3,): octomap's
+        insertPointCloud (one update per voxel and scan, occupied wins over free). `discretize=True` casts one
+        ray per end-point voxel instead of per point (faster, end points snapped to voxel centres)."""
+        p = np.ascontiguousarray(np.asarray(p_WP, float).reshape(-1, 3))
+        if len(p):
+            self.tree.insertPointCloud(p, np.ascontiguousarray(p_WS, float).reshape(3), maxrange=self.max_range,
+                                       discretize=bool(discretize))
+        self.revision += 1
+
+    # -- voxel sets ------------------------------------------------------------------------------------------
+    def _voxels(self) -> dict:
+        """{'occupied': keys (K, 3), 'free': keys (L, 3)} at `resolution`, pruned leaves expanded."""
+        if self._cache_revision != self.revision:
+            self._cache = {}
+            self._cache_revision = self.revision
+        if "occupied" not in self._cache:
+            centres, sizes, occupied = [], [], []
+            tree = self.tree
+            for leaf in tree.begin_leafs():
+                centres.append((leaf.getX(), leaf.getY(), leaf.getZ()))
+                sizes.append(leaf.getSize())
+                occupied.append(tree.isNodeOccupied(leaf))
+            c = np.array(centres, float).reshape(-1, 3)
+            n = np.rint(np.array(sizes, float) / self.resolution).astype(np.int64)  # leaf edge in voxels
+            occupied = np.array(occupied, bool)
+            # A leaf of n voxels per edge has its lower corner n/2 voxels below its centre.
+            corner = np.rint(c / self.resolution - n[:, None] / 2.0).astype(np.int64)
+            keys = [corner[n == 1]]
+            flags = [occupied[n == 1]]
+            for m in np.unique(n[n > 1]):
+                sel = n == m
+                grid = np.stack(np.meshgrid(*[np.arange(m)] * 3, indexing="ij"), axis=-1).reshape(-1, 3)
+                keys.append((corner[sel][:, None, :] + grid[None]).reshape(-1, 3))
+                flags.append(np.repeat(occupied[sel], len(grid)))
+            keys, flags = np.concatenate(keys), np.concatenate(flags)
+            for name, sel in (("occupied", flags), ("free", ~flags)):  # sorted: the same set, the same array
+                self._cache[name] = keys[sel][np.argsort(pack_keys(keys[sel]), kind="stable")]
+        return self._cache
+
+    def _cached(self, name, make):
+        self._voxels()
+        if name not in self._cache:
+            self._cache[name] = make()
+        return self._cache[name]
+
+    def occupied_keys(self) -> np.ndarray:
+        """(K, 3) int64 keys of the occupied voxels at `resolution`, sorted (x, then y, then z)."""
+        return self._voxels()["occupied"]
+
+    def free_keys(self) -> np.ndarray:
+        """(L, 3) int64 keys of the free voxels at `resolution`, sorted."""
+        return self._voxels()["free"]
+
+    def occupied_centers(self) -> np.ndarray:
+        """(K, 3) centres of the occupied voxels at `resolution` (m)."""
+        return (self.occupied_keys() + 0.5) * self.resolution
+
+    def free_centers(self) -> np.ndarray:
+        """(L, 3) centres of the free voxels at `resolution` (m)."""
+        return (self.free_keys() + 0.5) * self.resolution
+
+    def known_codes(self) -> np.ndarray:
+        """Sorted packed codes (see `pack_keys`) of every known (free or occupied) voxel."""
+        return self._cached("known_codes", lambda: np.sort(pack_keys(np.concatenate(
+            [self.occupied_keys(), self.free_keys()]))))
+
+    def state(self, p_W) -> np.ndarray:
+        """(N,) int per point p_W (N, 3): -1 unknown, 0 free, 1 occupied. octomap-python's getLabels does it:
+        a search for the leaf holding each point (at whatever depth pruning left it), then isNodeOccupied."""
+        p = np.ascontiguousarray(np.asarray(p_W, float).reshape(-1, 3))
+        return np.asarray(self.tree.getLabels(p), np.int64)
+
+    # -- geometry for ray casting ---------------------------------------------------------------------------
+    def surface_triangles(self) -> tuple[np.ndarray, np.ndarray]:
+        """The faces of occupied voxels that do not touch another occupied voxel, as triangles: V (P, 3) float
+        vertices (shared between faces), F (Q, 3) int32, two per face, counter-clockwise seen from outside (the
+        geometric normal points out of the voxel). Empty map: (0, 3) and (0, 3)."""
+        def make():
+            k = self.occupied_keys()
+            codes = np.sort(pack_keys(k))
+            corners = []
+            for d in _DIRECTIONS:
+                exposed = k[~contains(codes, pack_keys(k + d))]
+                a = int(np.flatnonzero(d)[0])
+                b, c = (a + 1) % 3, (a + 2) % 3
+                # Corners (0,0) (1,0) (1,1) (0,1) in (b, c): counter-clockwise about +a, as e_b x e_c = e_a.
+                quad = np.zeros((4, 3), np.int64)
+                quad[:, a] = 1 if d[a] > 0 else 0
+                quad[:, b] = [0, 1, 1, 0]
+                quad[:, c] = [0, 0, 1, 1]
+                if d[a] < 0:
+                    quad = quad[::-1]
+                corners.append(exposed[:, None, :] + quad[None])
+            lattice = np.concatenate(corners).reshape(-1, 3)  # 4 integer lattice corners per face
+            if len(lattice) == 0:
+                return np.zeros((0, 3)), np.zeros((0, 3), np.int32)
+            unique, index = np.unique(pack_keys(lattice), return_inverse=True)
+            first = np.zeros(len(unique), np.int64)
+            first[index] = np.arange(len(index))
+            V = lattice[first] * self.resolution
+            quads = index.reshape(-1, 4).astype(np.int32)
+            F = np.concatenate([quads[:, [0, 1, 2]], quads[:, [0, 2, 3]]])
+            return V, F
+        return self._cached("surface", make)
+
+    def _occupied_kdtree(self) -> cKDTree:
+        return self._cached("kdtree", lambda: cKDTree(self.occupied_centers()))
+
+    def surface_normals(self, p_W, toward_W, *, chunk=20000) -> np.ndarray:
+        """Unit normals (N, 3) at points p_W (N, 3) on the mapped surface, facing `toward_W` (3,).
+
+        The normal is the eigenvector of the smallest eigenvalue of the covariance (PCA) of the occupied voxel
+        centres within 2.5 voxels of the point. With fewer than 6 such centres, or centres along a line (second
+        eigenvalue ~ 0), it is the axis-aligned face normal: the dominant axis of the offset from the nearest
+        occupied centre to the point (or to `toward_W` when the point is that centre).
+        """
+        p = np.asarray(p_W, float).reshape(-1, 3)
+        toward = np.asarray(toward_W, float).reshape(3)
+        centres = self.occupied_centers()
+        if len(p) == 0:
+            return np.zeros((0, 3))
+        if len(centres) == 0:
+            return _facing(_axis_normal(toward - p), p, toward)
+        tree = self._occupied_kdtree()
+        padded = np.vstack([centres, np.zeros((1, 3))])  # index len(centres) = no neighbour
+        out = np.empty_like(p)
+        for s in range(0, len(p), chunk):
+            q = p[s:s + chunk]
+            dist, idx = tree.query(q, k=min(_NORMAL_K, len(centres)),
+                                   distance_upper_bound=NORMAL_RADIUS_VOXELS * self.resolution * (1 + 1e-9))
+            dist, idx = dist.reshape(len(q), -1), idx.reshape(len(q), -1)
+            w = np.isfinite(dist)
+            count = w.sum(axis=1)
+            P = padded[idx]
+            mean = (P * w[..., None]).sum(axis=1) / np.maximum(count, 1)[:, None]
+            D = (P - mean[:, None, :]) * w[..., None]
+            cov = np.einsum("nki,nkj->nij", D, D) / np.maximum(count, 1)[:, None, None]
+            lam, vec = np.linalg.eigh(cov)
+            n = vec[:, :, 0]
+            poor = (count < _NORMAL_MIN_NEIGHBOURS) | (lam[:, 1] < 0.05 * self.resolution**2)
+            if poor.any():
+                nearest = padded[idx[poor, 0]]
+                offset = q[poor] - nearest
+                at_centre = (np.linalg.norm(offset, axis=1) < 1e-9) | (count[poor] == 0)
+                offset[at_centre] = toward - q[poor][at_centre]
+                n[poor] = _axis_normal(offset)
+            out[s:s + chunk] = _facing(n, q, toward)
+        return out
+
+    # -- files and numbers -----------------------------------------------------------------------------------
+    def write(self, path) -> Path:
+        """Write the map as an OctoMap binary file (.bt, maximum-likelihood occupancy; opens in octovis).
+
+        octomap's writeBinary thresholds the tree it writes in place, so a copy is written (through the full
+        .ot serialisation) and this map keeps its log-odds."""
+        path = Path(path)
+        copy = octomap.OcTree.read(self.tree.write())
+        if not copy.writeBinary(os.fsencode(path)):
+            raise OSError(f"could not write OctoMap file {path}")
+        return path
+
+    @classmethod
+    def read(cls, path, *, max_range=5.0) -> "OccupancyMap":
+        """A map from an OctoMap binary file (.bt); its resolution comes from the file."""
+        path = Path(path)
+        if not path.is_file():
+            raise FileNotFoundError(f"no OctoMap file {path}")
+        tree = octomap.OcTree(0.1)
+        if not tree.readBinary(os.fsencode(path)):
+            raise ValueError(f"{path} is not an OctoMap binary (.bt) file")
+        m = cls(tree.getResolution(), max_range=max_range)
+        m.tree = tree
+        return m
+
+    def stats(self) -> dict:
+        """resolution (m), occupied and free voxel counts at that resolution, the tree's memory (bytes), leaf
+        nodes, revision."""
+        return {"resolution": self.resolution, "occupied_voxels": int(len(self.occupied_keys())),
+                "free_voxels": int(len(self.free_keys())), "memory_bytes": int(self.tree.memoryUsage()),
+                "leaf_nodes": int(self.tree.getNumLeafNodes()), "revision": self.revision}
+
+
+def _axis_normal(d: np.ndarray) -> np.ndarray:
+    """(N, 3) unit axis vectors along the dominant component of each d (N, 3), with its sign."""
+    d = np.atleast_2d(d)
+    n = np.zeros_like(d, dtype=float)
+    a = np.argmax(np.abs(d), axis=1)
+    n[np.arange(len(d)), a] = np.where(d[np.arange(len(d)), a] < 0, -1.0, 1.0)
+    return n
+
+
+def _facing(n_W: np.ndarray, p_W: np.ndarray, toward_W: np.ndarray) -> np.ndarray:
+    """Normals n_W (N, 3) flipped where they point away from toward_W as seen from p_W (N, 3)."""
+    flip = np.einsum("ij,ij->i", n_W, toward_W - p_W) < 0
+    return np.where(flip[:, None], -n_W, n_W)
