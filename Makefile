@@ -27,8 +27,8 @@ $(STAMP): pyproject.toml
 
 demo: setup
 	$(VENV)/bin/twin experiment table1 scenarios/polygon2d.yaml --repeats 2 --densities 0.3 --out runs/demo-table1 --jobs 2
-	$(VENV)/bin/twin run scenarios/museum.yaml --map known --out runs/demo-museum
-	@echo "demo written to runs/demo-table1 (table1.md, fig4.png) and runs/demo-museum (coverage.png, views/, scene.html)"
+	$(VENV)/bin/twin run scenarios/museum.yaml --map unknown --out runs/demo-museum
+	@echo "demo written to runs/demo-table1 (table1.md, fig4.png) and runs/demo-museum (result.json, coverage.png, views/, map.bt, replay.html)"
 
 test: setup
 	$(PY) -m pytest -n 2 tests

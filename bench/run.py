@@ -100,6 +100,24 @@ def bench_museum_run(seed: int = 0) -> None:
           f"NPDE {r.npde:.4f}, {len(r.sensors)} robots, {r.evaluations} evaluations")
 
 
+def bench_mission(seed: int = 0) -> None:
+    """One closed-loop museum run (issue 4: goal <= 10 min on this machine), with where the time went."""
+    from twin.mission import Mission
+    from twin.pipeline3d import build_problem3d
+    t0 = time.perf_counter()
+    problem = build_problem3d(load_scenario(ROOT / "scenarios" / "museum.yaml"), seed=seed)
+    t1 = time.perf_counter()
+    rec = Mission(problem, seed=seed).run()
+    wall = time.perf_counter() - t1
+    split = rec["timings_s"]
+    other = wall - sum(split.values())
+    print(f"one museum mission (unknown map), seed {seed}: build {t1 - t0:.1f} s + mission {wall:.1f} s wall "
+          f"(goal <= 600 s), {rec['sim_time_s']:.0f} s simulated, NPDE {rec['npde']:.4f} (true geometry), "
+          f"collisions {sum(rec['collisions'].values())}")
+    print("  split: " + ", ".join(f"{k} {v:.1f} s ({100 * v / wall:.0f} %)" for k, v in split.items())
+          + f", other {other:.1f} s")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--quick", action="store_true", help="only the evaluator figures")
@@ -108,6 +126,7 @@ def main() -> None:
     bench_3d_backends()
     if not args.quick:
         bench_museum_run()
+        bench_mission()
         bench_table1_runs()
 
 

@@ -80,7 +80,8 @@ def test_ctrl_c_writes_the_run_so_far_marked_incomplete(tmp_path, monkeypatch):
 
     monkeypatch.setattr(Mission, "optimise", interrupted)
     out = tmp_path / "int"
-    assert main(["run", MUSEUM, "--out", str(out), "--seed", "3", "--quiet", "--scenario-text", SHORT]) == 130
+    assert main(["run", MUSEUM, "--out", str(out), "--seed", "3", "--quiet", "--scenario-text", SHORT,
+                 "--meshcat", "--meshcat-port", "0"]) == 130  # live drawing runs too
     rec = json.loads((out / "result.json").read_text())
     assert rec["complete"] is False and rec["stop_reason"] == "interrupted"
     assert len(rec["rounds"]) == 1 and (out / "map.bt").exists()

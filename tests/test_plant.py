@@ -67,11 +67,17 @@ def test_embree_and_rendered_depth_agree_on_99_percent_of_samples(path):
     assert agree / total >= 0.99
 
 
-def wall_scene(tmp_path):
-    """A floor patch seen from above, and a 1.7 m wall standing on it at x = -0.2."""
-    data = {"name": "wall", "environment": {"boxes": [
-        {"name": "floor", "size": [6, 6, 0.1], "xyz": [0, 0, -0.05]},
-        {"name": "wall", "size": [0.05, 3, 1.7], "xyz": [-0.2, 0, 0.85]}]},
+def wall_scene(tmp_path, wall_as: str = "box"):
+    """A floor patch seen from above, and a 1.7 m wall standing on it at x = -0.2: a box, or a user's glTF
+    mesh (y-up, as glTF files are: its 1.7 m along y)."""
+    env = {"boxes": [{"name": "floor", "size": [6, 6, 0.1], "xyz": [0, 0, -0.05]}]}
+    if wall_as == "box":
+        env["boxes"].append({"name": "wall", "size": [0.05, 3, 1.7], "xyz": [-0.2, 0, 0.85]})
+    else:
+        import trimesh
+        trimesh.creation.box(extents=(0.05, 1.7, 3.0)).export(tmp_path / "wall.glb")
+        env["models"] = [{"file": "wall.glb", "xyz": [-0.2, 0, 0.85]}]
+    data = {"name": "wall", "environment": env,
         "virtual_camera": {"camera": {"focal": 500.0, "pixel_size": [1, 1], "fov_deg": [50, 40]},
                            "pose": {"xyz": [0, 0, 2.5], "look_at": [0, 0, 0]}},
         "region": {"density": 1000.0, "samples": 400},
@@ -81,9 +87,10 @@ def wall_scene(tmp_path):
     return path
 
 
+@pytest.mark.parametrize("wall_as", ["box", "gltf"])
 @pytest.mark.parametrize("backend", ["embree", "render"])
-def test_a_wall_between_sensor_and_region_hides_the_samples_behind_it(tmp_path, backend):
-    problem = build_problem3d(load_scenario(wall_scene(tmp_path)), seed=0, backend=backend)
+def test_a_wall_between_sensor_and_region_hides_the_samples_behind_it(tmp_path, backend, wall_as):
+    problem = build_problem3d(load_scenario(wall_scene(tmp_path, wall_as)), seed=0, backend=backend)
     X_WC = look_at([-2.5, 0.0, 2.2], [0.3, 0.0, 0.0])
     seen = problem.evaluator.visibility(KINECT, X_WC)
     x, y, z = problem.region.points_W.T

@@ -45,6 +45,12 @@ from .placement.visibility import EmbreeVisibility, ray_scene
 from .plant.clearance import ClearanceChecker
 from .plant.diagram import ROBOT_RADIUS, pose_robots
 
+import logging  # noqa: E402
+
+# pydrake logs through Python's logging; SceneGraphCollisionChecker says "Allocating contexts" at every build
+logging.getLogger("drake").setLevel(logging.WARNING)
+
+MAX_WAIT_S = 30.0  # s: a robot the guard holds longer than this gives up its goal
 BLOCKED_RADIUS = 0.3  # m: an unreachable goal makes poses of that type this close to it infeasible
 
 
@@ -248,9 +254,9 @@ class Mission:
             self._pose_all()
             self.problem.twin.diagram.ForcedPublish(self.context)
         if self.live:
-            self._draw_live()
+            self.draw_map_view()
 
-    def _draw_live(self) -> None:
+    def draw_map_view(self) -> None:
         """Meshcat: the map's voxels (inside the region coloured as in Fig. 6, others grey), every working
         robot's frustum and the NPDE on the map."""
         from .plant.view import COLOURS, GREY, draw_frusta, draw_map, show_npde
@@ -355,10 +361,15 @@ class Mission:
         by_name = {r.name: r for r in self.robots}
         trajs, failed = {}, []
         static = tuple(r for r in self.robots if r.name not in goals)  # parked robots are obstacles
+        at_goal: list[FleetRobot] = []  # the robots planned so far, where they will end
         for name, goal in goals.items():
             r = by_name[name]
             r.goal = np.asarray(goal, float)
             traj = self._plan(r, r.goal, static)
+            if traj is not None and self._passes(r.kind, traj, at_goal):
+                # its path crosses where an earlier robot will stand for good: plan around those places
+                traj = self._plan(r, r.goal, static + tuple(at_goal)) or traj
+            at_goal.append(FleetRobot(name, r.kind, r.spec, r.robot, r.goal))
             if traj is None:
                 failed.append(name)
                 self.events.append({"t": round(self.t, 2), "event": "no-path", "robot": name,
@@ -370,12 +381,21 @@ class Mission:
         for name in planned - set(trajs):
             self.events.append({"t": round(self.t, 2), "event": "no-schedule", "robot": name})
         next_capture = self.t + self.spec.capture_period_s
+        waited: dict[str, float] = {}
         while trajs:
             self.t += self.spec.step_s
             t0 = time.perf_counter()
             for name, traj in list(trajs.items()):
                 r = by_name[name]
                 q = np.asarray(traj.value(min(self.t, traj.end_time())), float)
+                if self._would_bump(r, q):  # the reactive guard: wait here, the trajectory slides in time
+                    trajs[name] = traj.delayed(self.spec.step_s)
+                    waited[name] = waited.get(name, 0.0) + self.spec.step_s
+                    if waited[name] > MAX_WAIT_S:
+                        del trajs[name]
+                        failed.append(name)
+                        self.events.append({"t": round(self.t, 2), "event": "gave-up-waiting", "robot": name})
+                    continue
                 r.travelled += float(np.linalg.norm(q[:-1] - r.q[:-1]))
                 r.q = q
                 if self.t >= traj.end_time():
@@ -410,6 +430,26 @@ class Mission:
         self.capture()
         self._publish()
         return failed
+
+    def _passes(self, kind: str, traj, robots) -> bool:
+        """Does the trajectory come within the robot margin of any of `robots` (standing still)?"""
+        if not robots:
+            return False
+        Q = traj.values(np.arange(traj.start_time(), traj.end_time() + 0.2, 0.2))
+        return any(min(robot_distance(kind, q, o.kind, o.q) for q in Q) < self.spec.robot_margin for o in robots)
+
+    def _would_bump(self, r: FleetRobot, q: np.ndarray) -> bool:
+        """Would this step bring robot r closer than half the robot margin to another robot (and closer than it
+        is now)? The schedule prevents that; this guard covers what the schedule did not foresee (a robot that
+        stopped to replan, or one that could not be scheduled and stays)."""
+        guard = 0.5 * self.spec.robot_margin
+        for o in self.robots:
+            if o is r:
+                continue
+            d_new = robot_distance(r.kind, q, o.kind, o.q)
+            if d_new < guard and d_new < robot_distance(r.kind, r.q, o.kind, o.q) - 1e-9:
+                return True
+        return False
 
     def _schedule(self, trajs: dict, failed: list, moving: dict | None = None):
         """Prioritised deconfliction: robots already moving keep their trajectories and go first."""
@@ -626,7 +666,10 @@ class Mission:
             self.log(f"  round {k + 1}: t={self.t:.0f} s, NPDE map {npde_map:.4f} / true {npde_true:.4f}, "
                      f"{len(self.layout)} robots, {time.perf_counter() - self.t_wall0:.0f} s wall")
             if stopped:
-                self.stop_reason = {"target": "target", "no-improvement": "no-improvement"}.get(stopped, stopped)
+                self.stop_reason = stopped
+                break
+            if o.target_npde is not None and npde_map <= o.target_npde:  # the fleet stands where it should
+                self.stop_reason = "target"
                 break
             if self.stop_reason == "sim-time":
                 break
@@ -684,6 +727,8 @@ def write_mission_outputs(mission: Mission, out) -> dict:
     if mission.meshcat is not None:
         from .plant.view import TwinView
         view = TwinView(mission.problem, mission.meshcat)
+    if mission.meshcat is not None:
+        mission.draw_map_view()  # the final map, coloured, in scene.html and replay.html
     write_pictures(mission.problem, [s for _, s in placed], assigned, rec["npde"], out, view=view,
                    robots_in_coverage=True, poses={r.name: r.q for r in mission.robots})
     html = mission.finish_recording()

@@ -121,6 +121,34 @@ def obj_with_normals(path: str, scale: float):
     return Mesh(InMemoryMesh(mesh_file=MemoryFile(data, ".obj", Path(path).name)), scale)
 
 
+def glb_as_gltf(path: str, scale: float):
+    """A Drake Mesh of a binary glTF (.glb) file. RenderEngineVtk reads only .gltf, so the file's JSON and
+    binary chunks become one self-contained .gltf in memory (its buffer as a data URI): the same content."""
+    import base64
+    import json
+    import struct
+    from pydrake.common import MemoryFile
+    from pydrake.geometry import InMemoryMesh
+    data = Path(path).read_bytes()
+    magic, _, length = struct.unpack_from("<4sII", data, 0)
+    if magic != b"glTF":
+        raise ValueError(f"{Path(path).name} is not a binary glTF file")
+    offset, doc, binary = 12, None, b""
+    while offset < length:
+        size, kind = struct.unpack_from("<I4s", data, offset)
+        chunk = data[offset + 8:offset + 8 + size]
+        if kind == b"JSON":
+            doc = json.loads(chunk)
+        elif kind == b"BIN\x00":
+            binary = chunk
+        offset += 8 + size
+    for buffer in doc.get("buffers", []):
+        if "uri" not in buffer:  # the GLB-stored buffer
+            buffer["uri"] = "data:application/octet-stream;base64," + base64.b64encode(binary).decode()
+    gltf = json.dumps(doc).encode()
+    return Mesh(InMemoryMesh(mesh_file=MemoryFile(gltf, ".gltf", Path(path).stem + ".gltf")), scale)
+
+
 def _add_environment(plant, parser, scenario, file) -> list:
     """Every model and box of the scenario, welded to the world."""
     instances = []
@@ -139,13 +167,11 @@ def _add_environment(plant, parser, scenario, file) -> list:
         if not Path(path).exists():
             raise ConfigError(file, key, f"no such file: {path}")
         suffix = Path(path).suffix.lower()
-        if suffix in (".gltf", ".glb"):  # Drake renders them, but visibility and clearance read OBJ triangles
-            raise ConfigError(file, key, f"{Path(path).name}: glTF scene meshes are not supported yet; "
-                              "convert the scene to OBJ")
-        if suffix == ".obj":
+        if suffix in (".obj", ".gltf", ".glb"):
             # A scene mesh is seen (perception) but gets no proximity geometry: Drake would collide with its
             # convex hull, which fills a whole room. Robots keep clear of it by rays (plant/clearance.py).
-            shape = obj_with_normals(path, m.scale)
+            # Drake renders glTF itself (materials included); visibility reads its triangles through trimesh.
+            shape = {".obj": obj_with_normals, ".glb": glb_as_gltf}.get(suffix, Mesh)(path, m.scale)
             name = m.name or Path(path).stem
             try:
                 plant.RegisterVisualGeometry(world, X_WM, shape, f"{name}_visual", np.array(m.rgba))

@@ -61,6 +61,24 @@ def obj_triangles(text: str, scale3=(1.0, 1.0, 1.0)):
     return np.array(V, float).reshape(-1, 3) * np.asarray(scale3), np.array(F, dtype=np.int64).reshape(-1, 3)
 
 
+# glTF is y-up; Drake turns a glTF mesh so that its +y is the world's +z (x stays): (x, y, z) -> (x, -z, y)
+R_DRAKE_GLTF = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
+
+
+def gltf_triangles(source, scale3=(1.0, 1.0, 1.0), *, file_type: str | None = None):
+    """The triangles of a .gltf / .glb file or in-memory .gltf bytes (every mesh of its scene, node transforms
+    applied; trimesh reads it) in Drake's frame for that file."""
+    import io
+
+    import trimesh
+    if isinstance(source, bytes):
+        mesh = trimesh.load(io.BytesIO(source), file_type=file_type or "gltf", force="mesh")
+    else:
+        mesh = trimesh.load(source, force="mesh")
+    V = np.asarray(mesh.vertices, float) @ R_DRAKE_GLTF.T
+    return V * np.asarray(scale3), np.asarray(mesh.faces, dtype=np.int64).reshape(-1, 3)
+
+
 def shape_triangles(shape):
     if isinstance(shape, Box):
         return box_triangles([shape.width(), shape.depth(), shape.height()])
@@ -68,11 +86,16 @@ def shape_triangles(shape):
         return cylinder_triangles(shape.radius(), shape.length())
     if isinstance(shape, Sphere):
         return sphere_triangles(shape.radius())
+    if isinstance(shape, Mesh) and shape.extension().lower() in (".gltf", ".glb"):
+        src = shape.source()
+        if src.is_in_memory():
+            return gltf_triangles(bytes(src.in_memory().mesh_file.contents()), shape.scale3())
+        return gltf_triangles(src.path(), shape.scale3())
     if isinstance(shape, Mesh):
         src = shape.source()
         text = src.in_memory().mesh_file.contents().decode() if src.is_in_memory() else open(src.path()).read()
         if shape.extension().lower() != ".obj":
-            raise ValueError(f"only OBJ meshes can be exported for visibility, got {shape.extension()}")
+            raise ValueError(f"only OBJ and glTF meshes can be exported for visibility, got {shape.extension()}")
         return obj_triangles(text, shape.scale3())
     raise ValueError(f"unsupported shape for visibility: {type(shape).__name__}")
 

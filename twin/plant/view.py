@@ -41,7 +41,6 @@ class TwinView:
     def __init__(self, problem, meshcat: Meshcat):
         self.problem, self.meshcat = problem, meshcat
         self.context = problem.twin.diagram.CreateDefaultContext()
-        self._slider = False
         start, end = frustum_segments(problem.virtual_camera, problem.X_WV, 1.0)
         meshcat.SetLineSegments("/twin/virtual_camera", start, end, 2.0, Rgba(0.6, 0.1, 0.9, 1.0))
 
@@ -64,10 +63,7 @@ class TwinView:
         cloud.mutable_rgbs()[:] = np.array([COLOURS[int(c)] for c in cls], np.uint8).T
         self.meshcat.SetObject("/twin/samples", cloud, point_size=0.025)
         if npde is not None:  # shown in Meshcat's control panel
-            if not self._slider:
-                self.meshcat.AddSlider("NPDE", 0.0, 1.0, 1e-4, float(npde))
-                self._slider = True
-            self.meshcat.SetSliderValue("NPDE", float(npde))
+            show_npde(self.meshcat, npde)
 
 
 GREY = (0.62, 0.62, 0.62)
