@@ -27,7 +27,7 @@ fleet:
     camera_tilt_deg: 0.0
     camera_roll_deg: 90.0
     xy_bounds: [[-4.8, -3.8], [4.8, 3.8]]
-    starts: [[-4.0, -3.2, 90.0], [-3.3, -3.2, 90.0]]
+    starts: [[-4.0, -3.2, 90.0], [-3.0, -3.2, 90.0]]
   - type: ground
     count: 2
     camera: {focal: 531.0, pixel_size: [1.0, 1.0], fov_deg: [62.0, 48.0], range: [0.5, 5.0], resolution: [640, 480]}
@@ -35,7 +35,7 @@ fleet:
     camera_tilt_deg: 40.0
     camera_roll_deg: 90.0
     xy_bounds: [[-4.8, -3.8], [4.8, 3.8]]
-    starts: [[-2.6, -3.2, 90.0], [-1.9, -3.2, 90.0]]
+    starts: [[-2.0, -3.2, 90.0], [-1.0, -3.2, 90.0]]
   - type: aerial
     count: 4
     camera: {focal: 531.0, pixel_size: [1.0, 1.0], fov_deg: [62.0, 48.0], range: [0.5, 5.0], resolution: [640, 480]}
@@ -43,7 +43,7 @@ fleet:
     camera_roll_deg: 90.0
     z_bounds: [0.5, 2.7]
     xy_bounds: [[-4.8, -3.8], [4.8, 3.8]]
-    starts: [[3.0, -3.2, 1.0, 90.0], [3.7, -3.2, 1.0, 90.0], [4.4, -3.2, 1.0, 90.0], [3.0, -2.5, 1.0, 90.0]]
+    starts: [[2.4, -3.2, 1.0, 90.0], [3.4, -3.2, 1.0, 90.0], [4.4, -3.2, 1.0, 90.0], [2.4, -2.2, 1.0, 90.0]]
 optimiser:
   algorithm: cc
   n: 1

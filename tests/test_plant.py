@@ -162,6 +162,9 @@ BAD_3D = {
                              "region.box: the virtual camera sees no surface inside region.box"),
     "start inside an obstacle": (lambda d: d["fleet"][0]["starts"].__setitem__(0, [0.5, 1.2, 0.0]),
                                  "fleet[0].starts[0]: [0.5, 1.2, 0.0] is inside an obstacle"),
+    "two starts too close": (lambda d: d["fleet"][0]["starts"].__setitem__(1, [-2.55, -2.3, 0.0]),
+                             "fleet[0].starts[1]: is 0.05 m from fleet[0].starts[0] (bodies)"),
+    "mission step not positive": (lambda d: d.update(mission={"step_s": 0}), "mission.step_s: must be > 0"),
 }
 
 

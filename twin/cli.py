@@ -61,6 +61,11 @@ def cmd_mission(args, scenario) -> int:
         rec = write_mission_outputs(mission, out)
         print(f"incomplete: NPDE {rec['npde']:.4f} (true geometry) -> {out}/result.json", file=sys.stderr)
         return 130
+    except Exception as e:  # a bug or a Drake error: keep what the mission did, then report it
+        mission.stop_reason = f"error: {type(e).__name__}: {e}"
+        write_mission_outputs(mission, out)
+        print(f"twin: the mission stopped on an error; the run so far is in {out}/result.json", file=sys.stderr)
+        raise
     rec = write_mission_outputs(mission, out)
     if not args.quiet:
         c = rec["collisions"]

@@ -180,6 +180,7 @@ class Mission:
         self.events: list[dict] = []
         self.evaluations = 0
         self.blocked: dict[str, list[np.ndarray]] = {}  # kind -> unreachable goal positions
+        self.no_path: set[str] = set()  # robots of the current move for which no path was found
         self.incumbent: list[tuple[object, np.ndarray]] = []  # (spec, params) of the last representatives
         self.layout: dict[str, PlacedSensor] = {}  # robot -> the pose it holds in the layout
         self._world = None
@@ -369,13 +370,20 @@ class Mission:
             if traj is not None and self._passes(r.kind, traj, at_goal):
                 # its path crosses where an earlier robot will stand for good: plan around those places
                 traj = self._plan(r, r.goal, static + tuple(at_goal)) or traj
-            at_goal.append(FleetRobot(name, r.kind, r.spec, r.robot, r.goal))
             if traj is None:
                 failed.append(name)
-                self.events.append({"t": round(self.t, 2), "event": "no-path", "robot": name,
-                                    "why": getattr(self._world.last_stats, "result", "")})
+                why = getattr(self._world.last_stats, "result", "")
+                dead = tuple(o for o in static if not o.alive)
+                if static and self._plan(r, r.goal) is not None and not (dead and self._plan(r, r.goal, dead)
+                                                                         is None):
+                    why += ", other robots in the way"  # working robots move on: the pose stays feasible
+                else:
+                    self.no_path.add(name)  # the map or a failed robot blocks it for good
+                static += (r,)  # it stays where it is: an obstacle for the robots planned after it
+                self.events.append({"t": round(self.t, 2), "event": "no-path", "robot": name, "why": why})
             else:
                 trajs[name] = traj
+                at_goal.append(FleetRobot(name, r.kind, r.spec, r.robot, r.goal))
         planned = set(trajs)
         trajs, failed = self._schedule(trajs, failed)
         for name in planned - set(trajs):
@@ -412,10 +420,12 @@ class Mission:
                     r = by_name[name]
                     if self._blocked_ahead(r, traj, trees[r.kind]):
                         self.events.append({"t": round(self.t, 2), "event": "replan", "robot": name})
-                        new = self._plan(r, r.goal, static)  # from where it stands (it stops to replan)
                         del trajs[name]
+                        now_static = tuple(o for o in self.robots if o.name not in trajs and o is not r)
+                        new = self._plan(r, r.goal, now_static)  # from where it stands (it stops to replan)
                         if new is None:
                             failed.append(name)
+                            self.no_path.add(name)
                             self.events.append({"t": round(self.t, 2), "event": "no-path", "robot": name,
                                                 "why": getattr(self._world.last_stats, "result", "")})
                         else:
@@ -426,6 +436,7 @@ class Mission:
                                 self.events.append({"t": round(self.t, 2), "event": "no-schedule", "robot": name})
             if self.t > self.spec.max_sim_time_s:
                 self.stop_reason = "sim-time"
+                failed += list(trajs)  # they did not get there
                 break
         self.capture()
         self._publish()
@@ -459,7 +470,7 @@ class Mission:
         kinds = {r.name: r.kind for r in self.robots}
         static = {r.name: r.q for r in self.robots if r.name not in order}
         sched, bad = prioritised_schedule(order, kinds, static, margin=self.spec.robot_margin,
-                                          dt=self.spec.step_s, reorder=True)
+                                          dt=self.spec.step_s, reorder=not moving)  # moving ones keep priority
         return ({k: v for k, v in sched.items() if k in trajs and k not in bad},
                 failed + [b for b in bad if b in trajs])
 
@@ -482,6 +493,8 @@ class Mission:
                 t.max_count = alive
                 if self.cc is not None:
                     self.cc.remove_species_of(t, alive)
+                    if sum(s.sensor_type is t for s in self.cc.best_layout) > alive:
+                        self.cc.forget_incumbent()
 
     def _advance_idle(self, seconds: float) -> None:
         """Time passes with nobody moving (turning on the spot is collision-free: the bodies are round)."""
@@ -494,14 +507,21 @@ class Mission:
         for p in self.blocked.get(kind, []):
             if np.linalg.norm(q[:len(p)] - p) < BLOCKED_RADIUS:
                 return False
-        for r in self.robots:  # a failed robot is an obstacle where it stopped
-            if not r.alive and robot_distance(kind, q, r.kind, r.q) < self.spec.robot_margin:
+        for r in self.robots:  # a failed robot is an obstacle where it stopped (as the planner sees it)
+            if not r.alive and robot_distance(kind, q, r.kind, r.q) < self._keep_off(kind):
                 return False
         return self.world().free(kind, q)
 
+    def _keep_off(self, kind: str) -> float:
+        """How far a robot's body stays from a standing robot's body in the planning world: the robot margin
+        the standing one is grown by, the moving one's clearance, and a voxel of rounding."""
+        clearance = max(sp.clearance for sp in self.scenario.fleet if sp.type == kind)
+        return self.spec.robot_margin + clearance + self.map.resolution
+
     def _apart(self, type_a, q_a, type_b, q_b) -> bool:
-        """Two robots' goal poses keep the robot margin (twice, so that they can pass each other)."""
-        return robot_distance(type_a.kind, q_a, type_b.kind, q_b) >= 2 * self.spec.robot_margin
+        """Two robots' goal poses are far enough apart for one to be planned with the other standing there."""
+        return robot_distance(type_a.kind, q_a, type_b.kind, q_b) >= max(self._keep_off(type_a.kind),
+                                                                         self._keep_off(type_b.kind))
 
     def map_problem(self) -> MapProblem:
         """The region and evaluator of the current map (samples re-drawn per map revision, seeded)."""
@@ -562,16 +582,20 @@ class Mission:
         for spec in {id(s.sensor_type.spec): s.sensor_type.spec for s in sensors}.values():
             poses = [s for s in sensors if s.sensor_type.spec is spec]
             robots = [r for r in self.robots if r.spec is spec and r.alive]
+            if not robots or not poses:
+                continue
             cost = np.array([[np.linalg.norm(r.q[:-1] - p.params[:-1]) for p in poses] for r in robots])
             rows, cols = linear_sum_assignment(cost)
             out.update({robots[i].name: poses[j] for i, j in zip(rows, cols)})
         return out
 
-    def achieved(self, evaluator=None) -> tuple[float, list[tuple[str, PlacedSensor]]]:
-        """The NPDE of the layout the robots actually hold (true geometry by default) and its sensors."""
+    def achieved(self, evaluator=None, *, everyone: bool = False) -> tuple[float, list[tuple[str, PlacedSensor]]]:
+        """The NPDE of the layout the robots actually hold (true geometry by default) and its sensors; with
+        `everyone`, of every working robot where it stands (unused ones see too)."""
         evaluator = evaluator or self.problem.evaluator
         placed = []
-        for name in sorted(self.layout):
+        names = [r.name for r in self.robots if r.alive] if everyone else self.layout
+        for name in sorted(names):
             r = next(r for r in self.robots if r.name == name)
             t = self._type_of(r)
             placed.append((name, PlacedSensor(t, r.q.copy())))
@@ -598,6 +622,8 @@ class Mission:
         z_V = self.problem.X_WV[:3, 2]
         yaw = math.atan2(z_V[1], z_V[0]) % (2 * math.pi)
         alive = [r for r in self.robots if r.alive]
+        if not alive:
+            return
         explorer = min(alive, key=lambda r: (r.kind != "aerial", np.linalg.norm(r.q[:2] - p_WV[:2])))
         t = self._type_of(explorer)
         goal = None
@@ -623,6 +649,11 @@ class Mission:
         o = self.scenario.optimiser
         self.log(f"mission: {len(self.robots)} robots, map {self.map_label}, seed {self.seed}")
         self.explore()
+        self._handle_failures()
+        if self.stop_reason == "sim-time" or not any(r.alive for r in self.robots):
+            self.stop_reason = self.stop_reason or "no robot left"
+            self.complete = True
+            return self.record()
         for k in range(self.spec.max_rounds):
             try:
                 reps = self.optimise(self.spec.cc_iterations)
@@ -640,15 +671,20 @@ class Mission:
             if best and score_layout(evaluator, best) < score_layout(evaluator, sensors) - 1e-9:
                 sensors, species = best, {}
             goals = self.assign(sensors)
+            self.no_path = set()
             unreachable = self.move({name: s.params for name, s in goals.items()})
             for name in unreachable:
                 r = next(r for r in self.robots if r.name == name)
-                self.blocked.setdefault(r.kind, []).append(goals[name].params[:-1].copy())
                 self.events.append({"t": round(self.t, 2), "event": "unreachable", "robot": name,
                                     "goal": [round(float(v), 3) for v in goals[name].params]})
+                if name not in self.no_path:
+                    continue  # it could not be scheduled or waited too long: the pose itself may be fine
+                self.blocked.setdefault(r.kind, []).append(goals[name].params[:-1].copy())
                 sp = species.get(id(goals[name]))
                 if sp is not None and sp in self.cc.population:
                     self.cc.remove_species(sp)  # its pose is infeasible now; CC may add another species
+                if not species:  # it was the incumbent's pose: that layout cannot be had
+                    self.cc.forget_incumbent()
             self.layout = {name: s for name, s in goals.items() if name not in unreachable
                            and next(r for r in self.robots if r.name == name).alive}
             self._handle_failures()
@@ -687,7 +723,8 @@ class Mission:
             npde_map = 1.0
         quality = map_quality(self.map, self.problem.V, self.problem.F, box=None)
         return {
-            "npde": npde_true, "npde_map": npde_map, "map": self.map_label, "complete": self.complete,
+            "npde": npde_true, "npde_map": npde_map, "npde_all_standing": self.achieved(everyone=True)[0],
+            "map": self.map_label, "complete": self.complete,
             "stop_reason": self.stop_reason or "interrupted",
             "sensors": [s.to_json(name) for name, s in placed],
             "evaluations": self.evaluations, "wall_time_s": time.perf_counter() - self.t_wall0,

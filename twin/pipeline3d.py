@@ -135,7 +135,22 @@ def build_problem3d(scenario: Scenario3d, *, seed: int, backend: str = "embree",
                 start = spec.starts[j]
                 raise ConfigError(file, f"fleet[{i}].starts[{j}]", f"{start} is inside an obstacle "
                                   f"(needs {checker.required[spec.type]:.2f} m of clearance)")
+    _check_starts_apart(scenario, file)
     return Problem3D(scenario, twin, checker, V, F, vcam, X_WV, region, evaluator, types, backend)
+
+
+def _check_starts_apart(scenario: Scenario3d, file) -> None:
+    """Two robots may not start closer than the mission's robot margin (they could never move apart safely)."""
+    from .motion.deconflict import robot_distance
+    starts = [(f"fleet[{i}].starts[{j}]", spec.type, start_params(spec, j))
+              for i, spec in enumerate(scenario.fleet) for j in range(len(spec.starts))]
+    margin = scenario.mission.robot_margin
+    for a, (key_a, kind_a, q_a) in enumerate(starts):
+        for key_b, kind_b, q_b in starts[a + 1:]:
+            d = robot_distance(kind_a, q_a, kind_b, q_b)
+            if d < margin:
+                raise ConfigError(file, key_b, f"is {d:.2f} m from {key_a} (bodies), closer than "
+                                  f"mission.robot_margin = {margin} m")
 
 
 def run_placement3d(problem: Problem3D, *, algorithm: str, seed: int, on_iteration=None) -> PlacementResult:

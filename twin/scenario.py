@@ -245,7 +245,7 @@ class MissionSpec:
     map_resolution: float = 0.1  # OctoMap leaf size, m (paper's [11])
     depth_noise: bool = True  # Kinect depth noise and quantisation (BUILD_NOTES.md, "Perception")
     cc_iterations: int = 25  # CC iterations between two moves (paper)
-    max_rounds: int = 12  # optimise-move rounds at most
+    max_rounds: int = 40  # optimise-move rounds at most (a safety cap: CC's own stop rule ends the loop)
     max_sim_time_s: float = 1200.0  # the mission ends after this much simulated time
     capture_period_s: float = 0.5  # simulated time between two depth images of a moving robot
     step_s: float = 0.1  # simulation step: poses are set and collisions checked this often

@@ -123,6 +123,10 @@ class CooperativeCMA:
             sensor_type = free[self.rng.integers(len(free))]
         if params is None:
             params = sensor_type.sample_initial(self.rng)
+            for _ in range(20):  # with `apart`, a random start keeps away from the other robots
+                if self._apart_from_all(sensor_type, params):
+                    break
+                params = sensor_type.sample_initial(self.rng)
         sp = Species(self._next_key, sensor_type, params, self.config, self.rng)
         self._next_key += 1
         self.population.append(sp)
@@ -142,7 +146,7 @@ class CooperativeCMA:
             for _ in range(tries):
                 j = self.rng.choice(len(errors), p=errors / errors.sum())
                 params = t.aim(region.points_W[j], region.normals_W[j], float(region.required[j]), self.rng)
-                if params is None:
+                if params is None or not self._apart_from_all(t, params):
                     continue
                 d = self.evaluator.density(Sensor(t.camera, t.X_WC(params)))
                 self.evaluations += 1
@@ -150,6 +154,10 @@ class CooperativeCMA:
                 if f < best[0]:
                     best = (f, t, params)
         return best[1], best[2]
+
+    def _apart_from_all(self, sensor_type: SensorType, params, skip: Species | None = None) -> bool:
+        return self.apart is None or all(self.apart(sensor_type, params, o.type, o.representative)
+                                         for o in self.population if o is not skip)
 
     def _remove_species(self, sp: Species) -> None:
         self.population.remove(sp)
@@ -197,6 +205,8 @@ class CooperativeCMA:
     def step(self) -> bool:
         """One pass of the main loop (lines 4-21); True when a stop rule fires (line 3)."""
         cfg = self.config
+        if not self.population:  # the closed loop may have removed every species (unreachable, failed robots)
+            self._add_species()
         for sp in list(self.population):  # line 4
             # the parent's fitness against the current representatives of the others (a stale one would
             # break the success rule)
@@ -205,9 +215,7 @@ class CooperativeCMA:
             densities, fitness = [], []
             for u in candidates:  # line 6: each candidate with 𝔋 \ h^i; a colliding pose is never taken
                 params = sp.type.from_unit(u)
-                if sp.type.feasible(params) and (self.apart is None or all(
-                        self.apart(sp.type, params, o.type, o.representative) for o in self.population
-                        if o is not sp)):
+                if sp.type.feasible(params) and self._apart_from_all(sp.type, params, skip=sp):
                     d = self.evaluator.density(sp.sensor(u))
                     densities.append(d)
                     fitness.append(self.cache.score(sp.key, d))
@@ -238,7 +246,7 @@ class CooperativeCMA:
             return True
         if not cfg.fixed_n and self._stagnating(self._npde_by_iteration, self._last_change):  # line 15
             contrib = self.contributions()
-            threshold = cfg.contribution_factor / len(self.population)  # T_c = 1/(4n)
+            threshold = cfg.contribution_factor / max(1, len(self.population))  # T_c = 1/(4n)
             weak = [s for s in self.population if contrib[s.key] < threshold]
             for sp in weak:
                 self._remove_species(sp)  # lines 16-17: 𝔓 and 𝔋 lose the unproductive species
@@ -296,6 +304,12 @@ class CooperativeCMA:
             self._remove_species(sp)
             self.events.append((self.iteration, "remove", len(self.population), self.network_npde()))
         return gone
+
+    def forget_incumbent(self) -> None:
+        """The best layout can no longer be had (a robot failed, a goal proved unreachable): CC looks for a new
+        one among the layouts it finds from now on."""
+        self.best_npde, self.best_layout = math.inf, []
+        self._best_key = (math.inf, math.inf, math.inf)
 
     def remove_species(self, sp: Species) -> None:
         """Drop one species (its representative proved unreachable); stagnation may add a new one later."""
