@@ -236,6 +236,7 @@ class Mission:
     def _check_collisions(self) -> None:
         """Against the true geometry: each robot's body with the environment, and every pair of robots."""
         touching = set()
+        by_name = {r.name: r for r in self.robots}
         for r in self.robots:
             if not self.truth.free(r.kind, r.q):
                 touching.add((r.name,))
@@ -247,7 +248,8 @@ class Mission:
                     touching.add((a.name, b.name))
         for contact in touching - self._touching:  # a new contact, not one that goes on
             self.collisions["robot_environment" if len(contact) == 1 else "robot_robot"] += 1
-            self.events.append({"t": round(self.t, 2), "event": "collision", "robots": list(contact)})
+            self.events.append({"t": round(self.t, 2), "event": "collision", "robots": list(contact),
+                                "poses": [[round(float(v), 3) for v in by_name[n].q] for n in contact]})
         self._touching = touching
 
     def _publish(self) -> None:
@@ -298,10 +300,12 @@ class Mission:
         return self._world
 
     def _body_voxels(self, robots) -> np.ndarray:
-        """Voxel centres (on the map's grid) filling each robot's body grown by the robot margin."""
-        res, m = self.map.resolution, self.spec.robot_margin
+        """Voxel centres (on the map's grid) filling each robot's body, grown so that with the planner's
+        clearance padding a moving robot keeps the robot margin from it."""
+        res = self.map.resolution
         out = []
         for r in robots:
+            m = max(0.0, self.spec.robot_margin - self._clearance(r.kind))
             R = ROBOT_RADIUS[r.kind] + m
             g = np.arange(-R, R + 1e-9, res / 2)
             if r.kind == "ground":
@@ -353,7 +357,7 @@ class Mission:
         anything above their body)."""
         occ = self.map.occupied_centers()
         res = self.map.resolution
-        ground = occ[(occ[:, 2] > 0.05 + res) & (occ[:, 2] < 0.6 + res)]
+        ground = occ[(occ[:, 2] > 0.05 + 0.5 * res) & (occ[:, 2] < 0.6 + res)]
         return {"ground": cKDTree(ground) if len(ground) else None, "aerial": cKDTree(occ) if len(occ) else None}
 
     def move(self, goals: dict[str, np.ndarray]) -> list[str]:
@@ -386,6 +390,8 @@ class Mission:
                 at_goal.append(FleetRobot(name, r.kind, r.spec, r.robot, r.goal))
         planned = set(trajs)
         trajs, failed = self._schedule(trajs, failed)
+        if self.live:
+            self._draw_paths(trajs)
         for name in planned - set(trajs):
             self.events.append({"t": round(self.t, 2), "event": "no-schedule", "robot": name})
         next_capture = self.t + self.spec.capture_period_s
@@ -441,6 +447,15 @@ class Mission:
         self.capture()
         self._publish()
         return failed
+
+    def _draw_paths(self, trajs: dict) -> None:
+        """Meshcat: each moving robot's planned path as a line (ground paths just above the floor)."""
+        from pydrake.geometry import Rgba
+        self.meshcat.Delete("/twin/paths")
+        for name, traj in trajs.items():
+            Q = traj.values(np.linspace(traj.start_time(), traj.end_time(), 200))
+            P = np.column_stack([Q[:, :2], np.full(len(Q), 0.03)]) if traj.kind == "ground" else Q[:, :3]
+            self.meshcat.SetLine(f"/twin/paths/{name}", P.T, 2.0, Rgba(0.95, 0.5, 0.1, 1.0))
 
     def _passes(self, kind: str, traj, robots) -> bool:
         """Does the trajectory come within the robot margin of any of `robots` (standing still)?"""
@@ -512,11 +527,13 @@ class Mission:
                 return False
         return self.world().free(kind, q)
 
+    def _clearance(self, kind: str) -> float:
+        return max(sp.clearance for sp in self.scenario.fleet if sp.type == kind)
+
     def _keep_off(self, kind: str) -> float:
         """How far a robot's body stays from a standing robot's body in the planning world: the robot margin
-        the standing one is grown by, the moving one's clearance, and a voxel of rounding."""
-        clearance = max(sp.clearance for sp in self.scenario.fleet if sp.type == kind)
-        return self.spec.robot_margin + clearance + self.map.resolution
+        (or the moving robot's clearance, if larger), and half a voxel of rounding."""
+        return max(self.spec.robot_margin, self._clearance(kind)) + 0.5 * self.map.resolution
 
     def _apart(self, type_a, q_a, type_b, q_b) -> bool:
         """Two robots' goal poses are far enough apart for one to be planned with the other standing there."""

@@ -146,7 +146,7 @@ class MapWorld:
 
     occupied_W: (K, 3) voxel centres in W; resolution: voxel edge, m; bounds_lo / bounds_hi: (3,) box the robots'
     reference points must stay in (ground: x, y only); floor_z: height of the floor layer's centres: voxels with
-    z < floor_z + resolution are the floor the ground robots drive on and are ignored for them (kept for aerial
+    z < floor_z + resolution / 2 are the floor the ground robots drive on and are ignored for them (kept for aerial
     robots). clearance: env_collision_padding per kind (a float for both), m; plan_path may change it up to
     max_clearance.
 
@@ -190,7 +190,9 @@ class MapWorld:
         occ = self.occupied_W
         reach = self.max_clearance + self.resolution
         if kind == "ground":  # the floor layer is driven on; nothing above the cylinder's reach matters
-            r, z_lo, z_hi = GROUND_RADIUS, self.floor_z + self.resolution, GROUND_HEIGHT + reach
+            # keep the layer just above the floor's (centres at floor_z + resolution, give or take rounding):
+            # rubble 0.1-0.2 m tall lives there, and a wheeled base cannot climb it
+            r, z_lo, z_hi = GROUND_RADIUS, self.floor_z + 0.5 * self.resolution, GROUND_HEIGHT + reach
         else:
             r, z_lo, z_hi = AERIAL_RADIUS, self.bounds_lo[2] - AERIAL_RADIUS - reach, \
                 self.bounds_hi[2] + AERIAL_RADIUS + reach
