@@ -127,12 +127,16 @@ def map_region(occ_map: OccupancyMap, problem: Problem3D, rng: np.random.Generat
         raise MissionError("the map holds no surface yet")
     rg = problem.scenario.region
     scene = ray_scene(V, F)
+    box = rg.box
+    if box is not None:  # the map's surfaces are known to a voxel: a box drawn tight around the true one grows
+        r = occ_map.resolution
+        box = [v - r for v in box[:3]] + [v + r for v in box[3:]]
     try:
         if rg.all_surfaces:
-            points, _ = sample_surfaces_in_box(V, F, rg.box, rg.samples, rng)
+            points, _ = sample_surfaces_in_box(V, F, box, rg.samples, rng)
         else:
             points, _ = sample_seen_surface(scene, problem.virtual_camera, problem.X_WV, rg.samples, rng,
-                                            box=rg.box, max_rays_factor=20)
+                                            box=box)
     except RegionError as e:
         raise MissionError(f"on the map, {e}") from None
     normals = occ_map.surface_normals(points, problem.X_WV[:3, 3])
@@ -336,15 +340,16 @@ class Mission:
         return traj
 
     def _blocked_ahead(self, r: FleetRobot, traj, tree) -> bool:
-        """Does the rest of the trajectory come closer to a mapped obstacle than the robot's body + half its
-        clearance?"""
+        """Does the rest of the trajectory come closer to a mapped obstacle's surface than the robot's body + half
+        its clearance?"""
         if tree is None:
             return False
         ts = np.arange(self.t, traj.end_time(), 0.1)
         if not len(ts):
             return False
         Q = np.array([traj.value(t) for t in ts])
-        need = ROBOT_RADIUS[r.kind] + 0.5 * r.spec.clearance
+        # voxel centres lie half a voxel inside the surface they stand for
+        need = ROBOT_RADIUS[r.kind] + 0.5 * r.spec.clearance + 0.5 * self.map.resolution
         if r.kind == "ground":
             P = np.column_stack([Q[:, :2], np.full(len(Q), 0.3)])
             d, _ = tree.query(P, distance_upper_bound=need + 0.3)
@@ -643,24 +648,46 @@ class Mission:
             return
         explorer = min(alive, key=lambda r: (r.kind != "aerial", np.linalg.norm(r.q[:2] - p_WV[:2])))
         t = self._type_of(explorer)
-        goal = None
-        for back in np.arange(0.0, 3.0, 0.25):  # at s_v, or as near as the robot fits, behind it along its axis
-            xy = p_WV[:2] - back * z_V[:2] / max(np.linalg.norm(z_V[:2]), 1e-9)
-            params = np.array([xy[0], xy[1], yaw]) if t.kind == "ground" else np.array([xy[0], xy[1], p_WV[2], yaw])
+        # At s_v first (or as near as the robot fits, behind it along its axis). A virtual camera may stand
+        # farther from its subject than a Kinect reaches (the car door: 9 m against 5 m): while the map shows
+        # nothing in its view, the explorer walks on along the virtual camera's axis, 2.5 m at a time.
+        for k, ahead in enumerate([0.0, 2.5, 5.0, 7.5, 10.0]):
+            if k and self._region_mapped():
+                break
+            goal = self._explore_goal(t, p_WV, z_V, yaw, ahead)
+            self.events.append({"t": round(self.t, 2), "event": "explore", "robot": explorer.name,
+                                "goal": None if goal is None else [round(float(v), 3) for v in goal]})
+            if goal is not None:
+                where = "the virtual camera's position" if ahead == 0 else f"{ahead:.1f} m along its axis"
+                self.log(f"  t={self.t:.1f} s: {explorer.name} goes to {where}")
+                if self.move({explorer.name: goal}):
+                    self.log(f"  {explorer.name} could not reach it; mapping from where it stopped")
+            for pan in (-0.4, 0.8, -0.4):  # a glance to each side and back
+                explorer.q[-1] = (explorer.q[-1] + pan) % (2 * math.pi)
+                self._advance_idle(abs(pan) / math.radians(self.spec.yaw_rate_deg))
+                self.capture([explorer])
+            if not explorer.alive or self.stop_reason == "sim-time":
+                break
+
+    def _region_mapped(self) -> bool:
+        try:
+            self.map_problem()
+            return True
+        except MissionError:
+            return False
+
+    def _explore_goal(self, t: RobotCamera, p_WV, z_V, yaw: float, ahead: float):
+        """A free pose on the virtual camera's axis `ahead` m in front of it, or the nearest free one behind
+        that point along the axis (within 3 m), or None."""
+        axis = z_V[:2] / max(np.linalg.norm(z_V[:2]), 1e-9)
+        for back in np.arange(0.0, 3.0, 0.25):
+            xy = p_WV[:2] + (ahead - back) * axis
+            z = p_WV[2] + (ahead - back) * z_V[2] / max(np.linalg.norm(z_V[:2]), 1e-9)
+            params = np.array([xy[0], xy[1], yaw]) if t.kind == "ground" else np.array([xy[0], xy[1], z, yaw])
             params = np.clip(params, t.lower, t.upper)
             if self.world().free(t.kind, params):
-                goal = params
-                break
-        self.events.append({"t": round(self.t, 2), "event": "explore", "robot": explorer.name,
-                            "goal": None if goal is None else [round(float(v), 3) for v in goal]})
-        if goal is not None:
-            self.log(f"  t={self.t:.1f} s: {explorer.name} goes to the virtual camera's position")
-            if self.move({explorer.name: goal}):
-                self.log(f"  {explorer.name} could not reach it; mapping from where it stopped")
-        for pan in (-0.4, 0.8, -0.4):  # a glance to each side and back
-            explorer.q[-1] = (explorer.q[-1] + pan) % (2 * math.pi)
-            self._advance_idle(abs(pan) / math.radians(self.spec.yaw_rate_deg))
-            self.capture([explorer])
+                return params
+        return None
 
     def run(self) -> dict:
         o = self.scenario.optimiser
