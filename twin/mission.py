@@ -328,8 +328,9 @@ class Mission:
         t0 = time.perf_counter()
         dims = 2 if r.kind == "ground" else 3
         world = self.world(static)
+        # the PRM's batch limit ends a search, not the clock: a timeout would make runs depend on the load
         path = plan_path(world, r.kind, r.q[:dims], goal[:dims], clearance=r.spec.clearance, rng=self.rng,
-                         z_bounds=None if r.kind == "ground" else r.spec.z_bounds)
+                         z_bounds=None if r.kind == "ground" else r.spec.z_bounds, timeout_s=1e9)
         traj = None
         if path is not None:
             speed = self.spec.ground_speed if r.kind == "ground" else self.spec.aerial_speed
