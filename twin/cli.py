@@ -36,7 +36,7 @@ def cmd_mission(args, scenario) -> int:
     try:
         failures = parse_failures(args.fail)
     except ValueError as e:
-        raise ConfigError("--fail", "ROBOT@T", str(e)) from None
+        raise ConfigError(args.scenario, "--fail", str(e)) from None
     initial = None
     if args.map != "unknown":
         path = Path(args.map)

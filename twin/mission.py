@@ -27,7 +27,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 from scipy.spatial import cKDTree
 
-from .motion.deconflict import prioritised_schedule, robot_distance
+from .motion.deconflict import prioritised_schedule, robot_distance, robot_distances
 from .motion.planner import MapWorld, plan_path
 from .motion.trajectory import trapezoid_trajectory
 from .perception.cloud import depth_image_to_cloud_W
@@ -42,7 +42,6 @@ from .placement.region3d import RegionError, sample_seen_surface, sample_surface
 from .placement.result import PlacedSensor, score_layout
 from .placement.species import RobotCamera
 from .placement.visibility import EmbreeVisibility, ray_scene
-from .plant.clearance import ClearanceChecker
 from .plant.diagram import ROBOT_RADIUS, pose_robots
 
 import logging  # noqa: E402
@@ -172,7 +171,6 @@ class Mission:
         for name, _ in self.failures:
             if name not in names:
                 raise ValueError(f"--fail {name}: no such robot (fleet: {', '.join(sorted(names))})")
-        self.truth = ClearanceChecker(twin, {k: 0.0 for k in ROBOT_RADIUS})  # bodies only: true collisions
         self.t = 0.0
         self.t_wall0 = time.perf_counter()
         self.timings = Timings()
@@ -242,7 +240,7 @@ class Mission:
         touching = set()
         by_name = {r.name: r for r in self.robots}
         for r in self.robots:
-            if not self.truth.free(r.kind, r.q):
+            if not self.problem.checker.free(r.kind, r.q, need=ROBOT_RADIUS[r.kind]):  # bodies, true geometry
                 touching.add((r.name,))
         for i, a in enumerate(self.robots):
             for b in self.robots[i + 1:]:
@@ -468,7 +466,7 @@ class Mission:
         if not robots:
             return False
         Q = traj.values(np.arange(traj.start_time(), traj.end_time() + 0.2, 0.2))
-        return any(min(robot_distance(kind, q, o.kind, o.q) for q in Q) < self.spec.robot_margin for o in robots)
+        return any(robot_distances(kind, Q, o.kind, o.q[None]).min() < self.spec.robot_margin for o in robots)
 
     def _would_bump(self, r: FleetRobot, q: np.ndarray) -> bool:
         """Would this step bring robot r closer than half the robot margin to another robot (and closer than it

@@ -183,8 +183,9 @@ class CooperativeCMA:
     def run(self) -> PlacementResult:
         """Alg. 1 until a stop rule fires."""
         self.begin()
-        while not self.step():
-            pass
+        stopped = False
+        while not stopped:
+            stopped = self.step()
         return self.result()
 
     def begin(self) -> None:

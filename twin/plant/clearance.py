@@ -38,8 +38,10 @@ class ClearanceChecker:
                 best = min(best, r.distance)
         return best
 
-    def free(self, kind: str, params) -> bool:
-        need = self.required[kind]
+    def free(self, kind: str, params, *, need: float | None = None) -> bool:
+        """Does the robot fit at `params` with its clearance (or with `need` m from its centre line, e.g. its
+        bare radius to test for contact)?"""
+        need = self.required[kind] if need is None else need
         if kind == "ground":
             x, y = params[0], params[1]
             points = [(x, y, need + FLOOR_TOLERANCE), (x, y, max(need + FLOOR_TOLERANCE, GROUND_BODY_TOP))]
