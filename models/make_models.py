@@ -49,7 +49,7 @@ def building() -> str:
 
 
 def car_door_room() -> str:
-    """8 m x 11 m so that the virtual camera can stand 9 m from the door inside the room."""
+    """8 m x 11 m so that the virtual camera can stand 10 m from the door inside the room."""
     card, wall = (0.72, 0.55, 0.35, 1), (0.85, 0.85, 0.82, 1)
     b = box("floor", (8.4, 11.4, 0.1), (0, 0, -0.05), rgba=(0.5, 0.5, 0.52, 1))
     b += box("wall_n", (8.4, 0.2, 2.8), (0, 5.6, 1.4), rgba=wall)
@@ -60,7 +60,7 @@ def car_door_room() -> str:
     b += box("door_panel", (1.0, 0.05, 0.7), (0.0, 5.0, 0.65), rgba=(0.75, 0.08, 0.08, 1))
     b += box("door_stand", (1.1, 0.3, 0.3), (0.0, 5.1, 0.15), rgba=(0.3, 0.3, 0.3, 1))
     # cardboard boxes: the central one under the virtual camera, the others between it and the door
-    for i, (s, xyz) in enumerate([((0.6, 0.5, 0.5), (0.0, -4.3, 0.25)), ((0.5, 0.5, 0.6), (-1.2, 3.2, 0.3)),
+    for i, (s, xyz) in enumerate([((0.6, 0.5, 0.5), (0.0, -4.95, 0.25)), ((0.5, 0.5, 0.6), (-1.2, 3.2, 0.3)),
                                   ((0.5, 0.4, 0.45), (1.3, 3.0, 0.225)), ((0.4, 0.4, 0.35), (-0.6, 1.0, 0.175))]):
         b += box(f"carton_{i}", s, xyz, rgba=card)
     return model("car_door_room", "The room of Sec. VII: a car door behind boxes (scenarios/car_door_room.yaml).", b)

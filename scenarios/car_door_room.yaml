@@ -1,9 +1,11 @@
 # The real-world experiment of Sec. VII (Fig. 8-9): 4 ground robots must image a car door behind cardboard
 # boxes as a virtual camera (f = 6666 px, 60 x 45 deg) just above the central box would. A Kinect (531 px)
 # matches that density only at 531/6666 = 0.08 of the virtual camera's distance, so the virtual camera stands
-# 9.0 m from the door: the door then requires 6666²/9.0² = 0.55 Mpx/m², which a Kinect reaches within
-# 0.08 x 9.0 = 0.72 m, outside its 0.5 m minimum range. The region is what s_v sees of the door (a box).
-# From 0.6 m a Kinect 0.45 m up sees 0.5 m of height: level it covers the door's lower part, tilted up its top.
+# 10 m from the door (the central box under it, by the south wall): the door then requires 6666²/10² =
+# 0.44 Mpx/m², which a Kinect reaches within 0.08 x 10 = 0.80 m, beyond its 0.5 m minimum range.
+# At 9 m (0.72 m reach) four robots that keep apart cannot cover the door: CC gets 0.12-0.13 (BUILD_NOTES.md).
+# The region is what s_v sees of the door (a box). From 0.6 m a Kinect 0.45 m up sees 0.5 m of height: level
+# it covers the door's lower part, tilted up its top.
 name: car_door_room
 description: "Sec. VII car door behind boxes: virtual camera 9 m away at f = 6666 px, 4 ground robots"
 seed: 0
@@ -12,7 +14,7 @@ environment:
     - file: package://twin_models/car_door_room/car_door_room.sdf
 virtual_camera:
   camera: {focal: 6666.0, pixel_size: [1.0, 1.0], fov_deg: [60.0, 45.0]}
-  pose: {xyz: [0.0, -4.0, 0.75], look_at: [0.0, 5.0, 0.65]}
+  pose: {xyz: [0.0, -5.0, 0.75], look_at: [0.0, 5.0, 0.65]}
 region:
   density: null  # the virtual camera's own (eq. 2)
   box: [-0.6, 4.9, 0.32, 0.6, 5.0, 1.05]  # the door's face towards the room (above its stand)

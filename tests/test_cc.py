@@ -82,3 +82,46 @@ def test_stops_at_the_evaluation_budget_and_at_the_target():
     assert r.stop_reason == "budget" and r.evaluations < 500 + 8 * 5
     r = CooperativeCMA(ev, [sensor_type()], CCConfig(stop=StopCriteria(target_npde=0.5)), seed=0).run()
     assert r.stop_reason == "target" and r.npde <= 0.5
+
+
+class KeepXYApart:
+    """An `apart` hook with CC's repair: cameras at least 1.0 m apart in (x, y)."""
+    GAP = 1.0
+
+    def __call__(self, type_a, q_a, type_b, q_b):
+        return np.hypot(*(np.asarray(q_a)[:2] - np.asarray(q_b)[:2])) >= self.GAP
+
+    def push(self, type_a, q_a, type_b, q_b):
+        q = np.asarray(q_a, float).copy()
+        d = q[:2] - np.asarray(q_b)[:2]
+        q[:2] = np.asarray(q_b)[:2] + d / max(np.linalg.norm(d), 1e-9) * (self.GAP + 1e-3)
+        return q
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_apart_cameras_covering_two_close_patches_stand_apart_and_still_cover(seed):
+    # two patches 0.9 m apart: one camera above each would stand closer than 1.0 m, so both must stand a little
+    # outside their patch's centre (a footprint of ~1.0 x 2.0 m leaves room for that)
+    patches = [(1.0, 2.0), (1.9, 2.0)]
+    ev = NPDEEvaluator(patches_region(patches, per_patch=200, seed=seed))
+    hook = KeepXYApart()
+    cc = CooperativeCMA(ev, [sensor_type()], CCConfig(), seed=seed, apart=hook)
+    result = cc.run()
+    assert result.npde < 0.02
+    qs = [s.params for s in result.sensors]
+    assert all(hook(None, a, None, b) for i, a in enumerate(qs) for b in qs[i + 1:])
+
+
+def test_a_candidate_too_close_is_pushed_away_not_dropped():
+    ev = NPDEEvaluator(patches_region(PATCHES))
+    t = sensor_type()
+    cc = CooperativeCMA(ev, [t], CCConfig(), seed=0, apart=KeepXYApart(),
+                        initial_params=[(t, np.array([2.0, 2.0, 1.5, 0.3])), (t, np.array([3.0, 3.0, 1.5, 0.3]))])
+    cc.begin()
+    a, b = cc.population
+    q = cc._pushed_apart(b, np.array([2.2, 2.0, 1.5, 0.3]))  # 0.2 m from a
+    assert q is not None and np.hypot(*(q[:2] - a.representative[:2])) == pytest.approx(1.001)
+    assert np.allclose(q[1:], [2.0, 1.5, 0.3])  # straight away from a, the rest unchanged
+    plain = CooperativeCMA(ev, [t], CCConfig(), seed=0, apart=lambda *args: KeepXYApart()(*args))
+    plain.begin()
+    assert plain._pushed_apart(plain.population[0], np.array([2.2, 2.0, 1.5, 0.3])) is None  # no push: no repair

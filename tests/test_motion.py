@@ -307,3 +307,22 @@ def test_reordering_lets_a_robot_in_the_way_leave_first():
     out, failed = prioritised_schedule(trajs, kinds, {}, margin=0.2, reorder=True)
     assert failed == [] and out["B"].start_time() == 0.0 and out["A"].start_time() > 0.0
     assert min_separation(out, kinds, {}, dt=0.02)[0] >= 0.2 - 1e-3
+
+
+def test_keep_apart_needs_the_margin_and_pushes_straight_out_to_it():
+    from types import SimpleNamespace
+
+    from twin.pipeline3d import KeepApart
+    from twin.scenario import load_scenario
+    scenario = load_scenario(ROOT / "scenarios" / "building.yaml")  # margin 0.15, clearances 0.1
+    keep = KeepApart(scenario, extra=0.05)
+    g, a = SimpleNamespace(kind="ground"), SimpleNamespace(kind="aerial")
+    assert keep.need("ground", "aerial") == pytest.approx(0.2)
+    q_b = np.array([1.0, 1.0, 0.0])
+    assert keep(g, np.array([1.61, 1.0, 0.0]), g, q_b) and not keep(g, np.array([1.59, 1.0, 0.0]), g, q_b)
+    q = keep.push(g, np.array([1.0, 1.3, 2.0]), g, q_b)  # 0.3 m from the other centre: 0.6 m needed
+    assert np.allclose(q, [1.0, 1.601, 2.0]) and keep(g, q, g, q_b)
+    q = keep.push(a, np.array([0.0, 0.0, 1.2, 0.5]), a, np.array([0.0, 0.0, 1.0, 0.0]))  # aerial: in 3D
+    assert np.allclose(q, [0.0, 0.0, 1.0 + 0.801, 0.5])
+    q = keep.push(a, np.array([0.1, 0.0, 0.3, 0.0]), g, q_b)  # a sphere beside a cylinder: horizontally
+    assert keep(a, q, g, q_b) and q[2] == 0.3

@@ -149,6 +149,33 @@ def test_bt_file_round_trip_keeps_the_voxels(plane_map, tmp_path):
     assert np.array_equal(back.free_keys(), plane_map.free_keys())
 
 
+def test_surface_points_lie_on_the_true_plane_not_on_the_voxel_face(tmp_path):
+    # a wall at y = 2.037 (inside the voxel row [2.0, 2.1)), seen from the origin, with 3 mm of noise
+    rng = np.random.default_rng(1)
+    cloud = plane_cloud(2.037)
+    cloud[:, 1] += rng.normal(0.0, 0.003, len(cloud))
+    m = OccupancyMap(RES)
+    m.insert_cloud(cloud, np.zeros(3))
+    faces = np.column_stack([rng.uniform(-0.9, 0.9, 50), np.full(50, 2.0), rng.uniform(-0.9, 0.9, 50)])
+    n_face = np.tile([0.0, -1.0, 0.0], (50, 1))  # the exposed face towards the sensor
+    p = m.surface_points(faces, n_face)
+    assert np.allclose(p[:, [0, 2]], faces[:, [0, 2]])  # moved along the face normal only
+    assert np.all(np.abs(p[:, 1] - 2.037) < 0.002)  # the face is 3.7 cm off, the estimate < 2 mm
+    m.write(tmp_path / "wall.bt")
+    back = OccupancyMap.read(tmp_path / "wall.bt")  # the end-point means travel beside the .bt
+    assert np.allclose(back.surface_points(faces, n_face), p)
+    (tmp_path / "wall.hits.npz").unlink()
+    plain = OccupancyMap.read(tmp_path / "wall.bt")
+    assert np.allclose(plain.surface_points(faces, n_face), faces)  # without them the faces stay
+
+
+def test_end_points_beyond_the_range_do_not_count_as_hits():
+    m = OccupancyMap(RES, max_range=3.0)
+    m.insert_cloud(np.array([[0.0, 3.55, 0.05]]), np.zeros(3))  # beyond 3 m: octomap maps free space only
+    means, found = m.hit_means(np.array([[0, 35, 0]]))
+    assert not found[0] and len(m.occupied_keys()) == 0
+
+
 def map_of_keys(keys):
     m = OccupancyMap(RES)
     m.tree.updateNodes([(np.asarray(k) + 0.5) * RES for k in keys], True)

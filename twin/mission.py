@@ -21,7 +21,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
@@ -34,11 +34,11 @@ from .perception.cloud import depth_image_to_cloud_W
 from .perception.octomap_map import OccupancyMap
 from .perception.quality import map_quality
 from .pipeline import cc_config
-from .pipeline3d import Problem3D, robot_start
+from .pipeline3d import KeepApart, Problem3D, robot_start
 from .placement.camera import pixel_density
 from .placement.cc import CooperativeCMA, StopCriteria
 from .placement.cost import Combination, NPDEEvaluator, Region, uniform_required_density
-from .placement.region3d import RegionError, sample_seen_surface, sample_surfaces_in_box
+from .placement.region3d import RegionError, in_box, sample_seen_surface, sample_surfaces_in_box
 from .placement.result import PlacedSensor, score_layout
 from .placement.species import RobotCamera
 from .placement.visibility import EmbreeVisibility, ray_scene
@@ -118,32 +118,50 @@ def self_filter(p_WP: np.ndarray, robots: list[FleetRobot], margin: float = 0.1)
     return p_WP[keep]
 
 
-def map_region(occ_map: OccupancyMap, problem: Problem3D, rng: np.random.Generator) -> tuple[Region, tuple]:
-    """Eq. (9) on the map: rays through the virtual camera's pixels hit the map's surface; normals by PCA of the
-    occupied voxels; the required density as in the known-map case. Returns the region and the map's (V, F)."""
+def map_region(occ_map: OccupancyMap, problem: Problem3D, rng: np.random.Generator
+               ) -> tuple[Region, tuple, np.ndarray]:
+    """Eq. (9) on the map: rays through the virtual camera's pixels hit the map's surface (voxel faces), and
+    each hit moves onto the surface the end points show (`OccupancyMap.surface_points`); normals by PCA; the
+    required density as in the known-map case. Returns the region, the map's (V, F) and the face points the
+    samples came from (where occlusion rays start)."""
     V, F = occ_map.surface_triangles()
     if not len(F):
         raise MissionError("the map holds no surface yet")
     rg = problem.scenario.region
     scene = ray_scene(V, F)
     box = rg.box
-    if box is not None:  # the map's surfaces are known to a voxel: a box drawn tight around the true one grows
+    if box is not None:  # the voxel faces lie up to a voxel off the true surface: draw from a grown box
         r = occ_map.resolution
         box = [v - r for v in box[:3]] + [v + r for v in box[3:]]
-    try:
-        if rg.all_surfaces:
-            points, _ = sample_surfaces_in_box(V, F, box, rg.samples, rng)
-        else:
-            points, _ = sample_seen_surface(scene, problem.virtual_camera, problem.X_WV, rg.samples, rng,
-                                            box=box)
-    except RegionError as e:
-        raise MissionError(f"on the map, {e}") from None
+    faces, points = np.zeros((0, 3)), np.zeros((0, 3))
+    for _ in range(4):  # top up what the true box trims
+        try:
+            if rg.all_surfaces:
+                f, n_face = sample_surfaces_in_box(V, F, box, rg.samples, rng)
+            else:
+                f, n_face = sample_seen_surface(scene, problem.virtual_camera, problem.X_WV, rg.samples, rng,
+                                                box=box)
+        except RegionError as e:
+            raise MissionError(f"on the map, {e}") from None
+        # The samples lie on the surface the end points show (inside their voxels); occlusion rays still start
+        # at the voxel faces, which are the occluders' own geometry.
+        p = occ_map.surface_points(f, n_face)
+        if rg.box is not None:  # on the estimated surface, the user's box holds again (to a quarter voxel)
+            tol = 0.25 * occ_map.resolution
+            keep = in_box(p, [v - tol for v in rg.box[:3]] + [v + tol for v in rg.box[3:]])
+            f, p = f[keep], p[keep]
+        faces, points = np.vstack([faces, f]), np.vstack([points, p])
+        if len(points) >= rg.samples:
+            break
+    if not len(points):
+        raise MissionError("on the map, no surface lies inside region.box")
+    faces, points = faces[:rg.samples], points[:rg.samples]
     normals = occ_map.surface_normals(points, problem.X_WV[:3, 3])
     if rg.density is not None:
         required = uniform_required_density(len(points), rg.density)
     else:
         required = pixel_density(problem.virtual_camera, problem.X_WV, points, normals)
-    return Region(points, normals, required), (V, F)
+    return Region(points, normals, required), (V, F), faces
 
 
 class Mission:
@@ -190,6 +208,9 @@ class Mission:
         self._mp: MapProblem | None = None
         self.cc: CooperativeCMA | None = None
         self.types = self._map_types()
+        # goals far enough apart for one robot to be planned with the other standing there (half a voxel of the
+        # planning world's rounding on top)
+        self._apart_rule = KeepApart(self.scenario, extra=0.5 * self.map.resolution)
         self.complete = False
         self.stop_reason = ""
         self.meshcat = meshcat
@@ -364,12 +385,11 @@ class Mission:
         ground = occ[(occ[:, 2] > 0.05 + 0.5 * res) & (occ[:, 2] < 0.6 + res)]
         return {"ground": cKDTree(ground) if len(ground) else None, "aerial": cKDTree(occ) if len(occ) else None}
 
-    def move(self, goals: dict[str, np.ndarray]) -> list[str]:
-        """Drive/fly the robots to `goals` (robot -> params) at once; returns the robots that could not get there.
-        Captures every capture period, replans a robot whose path the new map blocks, injects faults."""
+    def _plan_all(self, goals: dict, static: tuple) -> tuple[dict, list]:
+        """A trajectory for each robot of `goals` (in order) on the map, with the `static` robots as obstacles;
+        a robot planned later also avoids where the earlier ones will stand. Returns ({name: traj}, failed)."""
         by_name = {r.name: r for r in self.robots}
         trajs, failed = {}, []
-        static = tuple(r for r in self.robots if r.name not in goals)  # parked robots are obstacles
         at_goal: list[FleetRobot] = []  # the robots planned so far, where they will end
         for name, goal in goals.items():
             r = by_name[name]
@@ -392,12 +412,33 @@ class Mission:
             else:
                 trajs[name] = traj
                 at_goal.append(FleetRobot(name, r.kind, r.spec, r.robot, r.goal))
-        planned = set(trajs)
-        trajs, failed = self._schedule(trajs, failed)
+        return trajs, failed
+
+    def move(self, goals: dict[str, np.ndarray]) -> list[str]:
+        """Drive/fly the robots to `goals` (robot -> params) at once; returns the robots that could not get there.
+        Captures every capture period, replans a robot whose path the new map blocks, injects faults."""
+        by_name = {r.name: r for r in self.robots}
+        static = tuple(r for r in self.robots if r.name not in goals)  # parked robots are obstacles
+        trajs, failed = self._plan_all(goals, static)
+        stuck: list[str] = []
+        for attempt in range(3):
+            sched, bad = self._schedule(trajs, [])
+            if not bad or attempt == 2:
+                break
+            # A robot that cannot be scheduled stays where it is. The robots before it were planned as if it
+            # would leave: plan them all again around it (it is an obstacle now), then schedule again.
+            stuck += bad
+            for name in bad:
+                self.events.append({"t": round(self.t, 2), "event": "no-schedule", "robot": name})
+            static += tuple(by_name[n] for n in bad)
+            trajs, more = self._plan_all({n: goals[n] for n in trajs if n not in bad}, static)
+            failed += more
+        for name in bad:
+            self.events.append({"t": round(self.t, 2), "event": "no-schedule", "robot": name})
+        trajs = sched
+        failed += stuck + bad
         if self.live:
             self._draw_paths(trajs)
-        for name in planned - set(trajs):
-            self.events.append({"t": round(self.t, 2), "event": "no-schedule", "robot": name})
         next_capture = self.t + self.spec.capture_period_s
         waited: dict[str, float] = {}
         while trajs:
@@ -539,20 +580,15 @@ class Mission:
         (or the moving robot's clearance, if larger), and half a voxel of rounding."""
         return max(self.spec.robot_margin, self._clearance(kind)) + 0.5 * self.map.resolution
 
-    def _apart(self, type_a, q_a, type_b, q_b) -> bool:
-        """Two robots' goal poses are far enough apart for one to be planned with the other standing there."""
-        return robot_distance(type_a.kind, q_a, type_b.kind, q_b) >= max(self._keep_off(type_a.kind),
-                                                                         self._keep_off(type_b.kind))
-
     def map_problem(self) -> MapProblem:
         """The region and evaluator of the current map (samples re-drawn per map revision, seeded)."""
         if self._mp is not None and self._mp.revision == self.map.revision:
             return self._mp
         t0 = time.perf_counter()
         rng = np.random.default_rng([self.seed, 5, self.map.revision])
-        region, (V, F) = map_region(self.map, self.problem, rng)
+        region, (V, F), faces = map_region(self.map, self.problem, rng)
         o = self.scenario.optimiser
-        visibility = EmbreeVisibility(V, F, region.points_W, region.normals_W, offset=0.75 * self.map.resolution)
+        visibility = EmbreeVisibility(V, F, faces, region.normals_W, offset=0.75 * self.map.resolution)
         evaluator = NPDEEvaluator(region, combination=Combination(math.inf if o.combination == "max" else o.p),
                                   visibility=visibility)
         self.timings.map += time.perf_counter() - t0
@@ -584,7 +620,7 @@ class Mission:
             cfg = dataclasses.replace(cc_config(self.scenario), stop=StopCriteria(
                 patience=o.patience, target_npde=o.target_npde, max_evaluations=o.max_evaluations))
             self.cc = CooperativeCMA(mp.evaluator, self.types, cfg, seed=int(np.random.default_rng(
-                [self.seed, 6]).integers(2 ** 31)), apart=self._apart)
+                [self.seed, 6]).integers(2 ** 31)), apart=self._apart_rule)
             self.cc.begin()
             self._cc_revision = mp.revision
         elif self._cc_revision != mp.revision:

@@ -153,11 +153,46 @@ def _check_starts_apart(scenario: Scenario3d, file) -> None:
                                   f"mission.robot_margin = {margin} m")
 
 
+class KeepApart:
+    """Beyond the paper: two robots cannot share a place. `apart(type_a, q_a, type_b, q_b)` holds when their bodies
+    are at least max(mission.robot_margin, either robot's clearance) + `extra` m apart, the distance the motion
+    planner keeps between a moving robot and a standing one (the closed loop adds half a voxel of rounding).
+    `push` is CC's repair for a candidate that is too close: it moves q_a straight away from q_b."""
+
+    def __init__(self, scenario: Scenario3d, *, extra: float = 0.0):
+        self.clearance: dict[str, float] = {}
+        for spec in scenario.fleet:
+            self.clearance[spec.type] = max(self.clearance.get(spec.type, 0.0), spec.clearance)
+        self.margin = scenario.mission.robot_margin
+        self.extra = extra
+
+    def need(self, kind_a: str, kind_b: str) -> float:
+        return max(self.margin, self.clearance[kind_a], self.clearance[kind_b]) + self.extra
+
+    def __call__(self, type_a, q_a, type_b, q_b) -> bool:
+        from .motion.deconflict import robot_distance
+        return robot_distance(type_a.kind, q_a, type_b.kind, q_b) >= self.need(type_a.kind, type_b.kind)
+
+    def push(self, type_a, q_a, type_b, q_b) -> np.ndarray:
+        """q_a moved away from q_b (horizontally, or in 3D for two aerial robots) until the bodies are `need`
+        apart, 1 mm to spare; its other parameters (height of a ground robot, yaw) unchanged."""
+        from .motion.deconflict import CYLINDER_RADIUS, SPHERE_RADIUS
+        q = np.asarray(q_a, float).copy()
+        radius = {"ground": CYLINDER_RADIUS, "aerial": SPHERE_RADIUS}
+        dims = 3 if type_a.kind == type_b.kind == "aerial" else 2
+        d = q[:dims] - np.asarray(q_b, float)[:dims]
+        norm = float(np.linalg.norm(d))
+        u = d / norm if norm > 1e-9 else np.eye(dims)[0]
+        gap = radius[type_a.kind] + radius[type_b.kind] + self.need(type_a.kind, type_b.kind) + 1e-3
+        q[:dims] = np.asarray(q_b, float)[:dims] + u * max(gap, norm)
+        return q
+
+
 def run_placement3d(problem: Problem3D, *, algorithm: str, seed: int, on_iteration=None) -> PlacementResult:
     s = problem.scenario
     if algorithm == "cc":
         return CooperativeCMA(problem.evaluator, problem.types, cc_config(s), seed=seed,
-                              on_iteration=on_iteration).run()
+                              on_iteration=on_iteration, apart=KeepApart(s)).run()
     if algorithm == "glob":  # the whole fleet at once, fixed n
         fleet = [t for t in problem.types for _ in range(t.max_count)]
         return run_glob(problem.evaluator, fleet, seed=seed, sigma0=s.optimiser.sigma0, stop=stop_criteria(s))

@@ -3,6 +3,10 @@
 Voxel keys are integers k = floor(p_W / resolution) (per axis), the voxel of key k spans [k, k+1) * resolution and
 its centre is (k + 0.5) * resolution; this is OctoMap's own key minus 2^15. OctoMap prunes eight equal children
 into one bigger leaf; everything here that returns voxels expands such leaves back to `resolution`.
+
+Beside the tree, the map keeps the running mean of the beam end points that fell in each voxel (OctoMap keeps
+occupancy only). A true surface can lie anywhere inside its voxel, half a voxel behind the voxel's exposed face
+on average; `surface_points` moves points of the exposed faces onto the surface those means show.
 """
 from __future__ import annotations
 
@@ -59,6 +63,10 @@ class OccupancyMap:
         self.tree = octomap.OcTree(self.resolution)
         self._cache = {}
         self._cache_revision = -1
+        # end points per voxel: sorted packed codes, their coordinate sums (K, 3) and counts (K,)
+        self._hit_codes = np.zeros(0, np.int64)
+        self._hit_sums = np.zeros((0, 3))
+        self._hit_counts = np.zeros(0, np.int64)
 
     # -- updates ---------------------------------------------------------------------------------------------
     def insert_cloud(self, p_WP, p_WS, *, discretize=False) -> None:
@@ -67,9 +75,33 @@ class OccupancyMap:
         ray per end-point voxel instead of per point (faster, end points snapped to voxel centres)."""
         p = np.ascontiguousarray(np.asarray(p_WP, float).reshape(-1, 3))
         if len(p):
-            self.tree.insertPointCloud(p, np.ascontiguousarray(p_WS, float).reshape(3), maxrange=self.max_range,
-                                       discretize=bool(discretize))
+            origin = np.ascontiguousarray(p_WS, float).reshape(3)
+            self.tree.insertPointCloud(p, origin, maxrange=self.max_range, discretize=bool(discretize))
+            self._add_hits(p[np.linalg.norm(p - origin, axis=1) <= self.max_range])  # octomap drops the rest
         self.revision += 1
+
+    def _add_hits(self, p_W: np.ndarray) -> None:
+        """Accumulate end points into the per-voxel sums (one merge of sorted codes per insert)."""
+        if not len(p_W):
+            return
+        codes = pack_keys(np.floor(p_W / self.resolution).astype(np.int64))
+        codes = np.concatenate([self._hit_codes, codes])
+        sums = np.concatenate([self._hit_sums, p_W])
+        counts = np.concatenate([self._hit_counts, np.ones(len(p_W), np.int64)])
+        unique, inverse = np.unique(codes, return_inverse=True)
+        self._hit_sums = np.column_stack([np.bincount(inverse, sums[:, i], len(unique)) for i in range(3)])
+        self._hit_counts = np.bincount(inverse, counts, len(unique)).astype(np.int64)
+        self._hit_codes = unique
+
+    def hit_means(self, keys) -> tuple[np.ndarray, np.ndarray]:
+        """Mean end point (N, 3) of the voxels `keys` (N, 3) and whether any end point fell in each (N,)."""
+        codes = pack_keys(np.asarray(keys, np.int64).reshape(-1, 3))
+        found = contains(self._hit_codes, codes)
+        i = np.minimum(np.searchsorted(self._hit_codes, codes), max(len(self._hit_codes) - 1, 0))
+        means = np.full((len(codes), 3), np.nan)
+        if found.any():
+            means[found] = self._hit_sums[i[found]] / self._hit_counts[i[found], None]
+        return means, found
 
     # -- voxel sets ------------------------------------------------------------------------------------------
     def _voxels(self) -> dict:
@@ -167,6 +199,19 @@ class OccupancyMap:
             return V, F
         return self._cached("surface", make)
 
+    def surface_points(self, p_W, n_face_W) -> np.ndarray:
+        """Points p_W (N, 3) on exposed voxel faces of outward normal n_face_W (N, 3, axis-aligned), moved along
+        -n_face_W onto the surface the end points show: the plane through the voxel's mean end point, normal to
+        the face, at most one voxel deep. Points whose voxel has no end points (a map read from a .bt file
+        without its hits) stay on the face."""
+        p = np.asarray(p_W, float).reshape(-1, 3)
+        n = np.asarray(n_face_W, float).reshape(-1, 3)
+        keys = np.floor((p - 0.5 * self.resolution * n) / self.resolution).astype(np.int64)
+        means, found = self.hit_means(keys)
+        depth = np.zeros(len(p))
+        depth[found] = np.clip(np.einsum("ij,ij->i", p[found] - means[found], n[found]), 0.0, self.resolution)
+        return p - depth[:, None] * n
+
     def _occupied_kdtree(self) -> cKDTree:
         return self._cached("kdtree", lambda: cKDTree(self.occupied_centers()))
 
@@ -221,6 +266,8 @@ class OccupancyMap:
         copy = octomap.OcTree.read(self.tree.write())
         if not copy.writeBinary(os.fsencode(path)):
             raise OSError(f"could not write OctoMap file {path}")
+        np.savez_compressed(hits_path(path), codes=self._hit_codes, sums=self._hit_sums, counts=self._hit_counts,
+                            resolution=self.resolution)
         return path
 
     @classmethod
@@ -234,6 +281,12 @@ class OccupancyMap:
             raise ValueError(f"{path} is not an OctoMap binary (.bt) file")
         m = cls(tree.getResolution(), max_range=max_range)
         m.tree = tree
+        hits = hits_path(path)
+        if hits.is_file():  # written beside the .bt by `write`; a plain .bt (e.g. from octovis) has none
+            with np.load(hits) as z:
+                if abs(float(z["resolution"]) - m.resolution) > 1e-9:
+                    raise ValueError(f"{hits}: resolution {float(z['resolution'])} differs from {path}'s")
+                m._hit_codes, m._hit_sums, m._hit_counts = z["codes"], z["sums"], z["counts"]
         return m
 
     def stats(self) -> dict:
@@ -242,6 +295,12 @@ class OccupancyMap:
         return {"resolution": self.resolution, "occupied_voxels": int(len(self.occupied_keys())),
                 "free_voxels": int(len(self.free_keys())), "memory_bytes": int(self.tree.memoryUsage()),
                 "leaf_nodes": int(self.tree.getNumLeafNodes()), "revision": self.revision}
+
+
+def hits_path(path) -> Path:
+    """Where the per-voxel end-point means of the map `path` (.bt) are kept: `map.bt` -> `map.hits.npz`."""
+    path = Path(path)
+    return path.with_name(path.stem + ".hits.npz")
 
 
 def _axis_normal(d: np.ndarray) -> np.ndarray:

@@ -159,6 +159,27 @@ class CooperativeCMA:
         return self.apart is None or all(self.apart(sensor_type, params, o.type, o.representative)
                                          for o in self.population if o is not skip)
 
+    def _pushed_apart(self, sp: Species, params: np.ndarray) -> np.ndarray | None:
+        """Beyond the paper: a candidate too close to other robots is repaired, moved straight away from each in
+        turn (`apart.push`), rather than discarded; None if the hook cannot push or the repair does not hold
+        (still too close, outside the box or colliding). Without it, a species could not pass another one and
+        the robots of a crowded layout freeze where they first met."""
+        push = getattr(self.apart, "push", None)
+        if push is None:
+            return None
+        q = np.asarray(params, float)
+        for _ in range(3):
+            close = [o for o in self.population
+                     if o is not sp and not self.apart(sp.type, q, o.type, o.representative)]
+            if not close:
+                break
+            for o in close:
+                q = push(sp.type, q, o.type, o.representative)
+        q = np.clip(q, sp.type.lower, sp.type.upper)  # into the box
+        if sp.type.feasible(q) and self._apart_from_all(sp.type, q, skip=sp):
+            return q
+        return None
+
     def _remove_species(self, sp: Species) -> None:
         self.population.remove(sp)
         self.cache.remove(sp.key)
@@ -214,9 +235,15 @@ class CooperativeCMA:
             sp.es.f = self.cache.score(sp.key, self.cache.densities[sp.key])
             candidates = sp.es.ask()  # line 5: variate h^i with N(0, σ²C)
             densities, fitness = [], []
-            for u in candidates:  # line 6: each candidate with 𝔋 \ h^i; a colliding pose is never taken
+            for j, u in enumerate(candidates):  # line 6: each candidate with 𝔋 \ h^i; a colliding pose is never taken
                 params = sp.type.from_unit(u)
-                if sp.type.feasible(params) and self._apart_from_all(sp.type, params, skip=sp):
+                ok = sp.type.feasible(params)
+                if ok and not self._apart_from_all(sp.type, params, skip=sp):
+                    params = self._pushed_apart(sp, params)
+                    ok = params is not None
+                    if ok:  # the repaired candidate replaces the sampled one
+                        candidates[j] = u = sp.type.to_unit(params)
+                if ok:
                     d = self.evaluator.density(sp.sensor(u))
                     densities.append(d)
                     fitness.append(self.cache.score(sp.key, d))
