@@ -50,3 +50,7 @@ optimiser:
   species_init: aimed
   patience: 100
   target_npde: 0.01
+mission:
+  # 10 cm between robot bodies (the default is 15 cm): eight robots crowd two 0.5 m faces of the column; on the
+  # known map CC gets 0.15-0.19 with 10 cm and 0.19-0.20 with 15 cm (seeds 0-2, BUILD_NOTES.md)
+  robot_margin: 0.1

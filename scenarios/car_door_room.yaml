@@ -40,3 +40,7 @@ optimiser:
   species_init: aimed
   patience: 100
   target_npde: 0.01
+mission:
+  # 10 cm between robot bodies (the default is 15 cm): four robots stand side by side in front of a 1 m door,
+  # and with 15 cm CC gets 0.06-0.12 on the known map instead of 0.03-0.05 (BUILD_NOTES.md)
+  robot_margin: 0.1

@@ -119,9 +119,9 @@ def test_a_candidate_too_close_is_pushed_away_not_dropped():
                         initial_params=[(t, np.array([2.0, 2.0, 1.5, 0.3])), (t, np.array([3.0, 3.0, 1.5, 0.3]))])
     cc.begin()
     a, b = cc.population
-    q = cc._pushed_apart(b, np.array([2.2, 2.0, 1.5, 0.3]))  # 0.2 m from a
+    q = cc._pushed_apart(t, np.array([2.2, 2.0, 1.5, 0.3]), skip=b)  # 0.2 m from a
     assert q is not None and np.hypot(*(q[:2] - a.representative[:2])) == pytest.approx(1.001)
     assert np.allclose(q[1:], [2.0, 1.5, 0.3])  # straight away from a, the rest unchanged
     plain = CooperativeCMA(ev, [t], CCConfig(), seed=0, apart=lambda *args: KeepXYApart()(*args))
     plain.begin()
-    assert plain._pushed_apart(plain.population[0], np.array([2.2, 2.0, 1.5, 0.3])) is None  # no push: no repair
+    assert plain._pushed_apart(t, np.array([2.2, 2.0, 1.5, 0.3])) is None  # no push: no repair

@@ -326,3 +326,17 @@ def test_keep_apart_needs_the_margin_and_pushes_straight_out_to_it():
     assert np.allclose(q, [0.0, 0.0, 1.0 + 0.801, 0.5])
     q = keep.push(a, np.array([0.1, 0.0, 0.3, 0.0]), g, q_b)  # a sphere beside a cylinder: horizontally
     assert keep(a, q, g, q_b) and q[2] == 0.3
+
+
+def test_standing_robots_are_exact_shapes_kept_at_the_margin():
+    # a ground robot stands at the origin, an aerial one at (0, 3, 1.5); grown 0.05 m with 0.1 m of padding, a
+    # moving robot keeps 0.15 m from their bodies: robot_distance decides, to the centimetre
+    bodies = [("ground", [0.0, 0.0, 0.0], {"ground": 0.05, "aerial": 0.05}), ("aerial", [0.0, 3.0, 1.5], 0.05)]
+    world = MapWorld(np.zeros((0, 3)), RES, bodies=bodies, clearance=0.1, **BOUNDS)
+    for kind, q_body, body_kind, probes in [
+            ("ground", [0.0, 0.0, 0.0], "ground", [[0.56, 0.0, 0.0], [0.54, 0.0, 0.0], [0.4, 0.4, 0.0]]),
+            ("aerial", [0.0, 3.0, 1.5, 0.0], "aerial", [[0.0, 3.76, 1.5, 0.0], [0.0, 3.74, 1.5, 0.0]]),
+            ("aerial", [0.0, 0.0, 0.0], "ground", [[0.0, 0.0, 0.96, 0.0], [0.0, 0.0, 0.94, 0.0]])]:
+        for q in probes:
+            gap = robot_distance(kind, q, body_kind, q_body)
+            assert world.free(kind, q) == (gap > 0.15), (kind, q, gap)

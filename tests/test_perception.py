@@ -277,3 +277,21 @@ def test_map_of_the_museum_from_noisy_kinect_renders_is_precise_and_complete():
     assert q["precision"] >= 0.9 and q["recall"] >= 0.8, q
     V, F = m.surface_triangles()
     assert len(F) > 2 * q["map_occupied"]  # each voxel shows at least one face
+
+
+# -- laser scanner --------------------------------------------------------------------------------------------
+def test_planar_scan_sees_a_wall_at_its_range_within_its_field_of_view_only():
+    from twin.perception import planar_scan_W
+    from twin.placement.visibility import ray_scene
+    # a wall x = 2 (y in [-5, 5], z in [0, 1]) and nothing else; the scanner at 0.15 m faces +x
+    V = np.array([[2.0, -5.0, 0.0], [2.0, 5.0, 0.0], [2.0, 5.0, 1.0], [2.0, -5.0, 1.0]])
+    scene = ray_scene(V, np.array([[0, 1, 2], [0, 2, 3]]))
+    p = planar_scan_W(scene, np.array([0.0, 0.0, 0.15]), 0.0)
+    assert np.allclose(p[:, 0], 2.0) and np.allclose(p[:, 2], 0.15)
+    # 4 m of range: beams up to acos(2 / 4) = 60° off the wall's normal, one per degree
+    assert np.max(np.abs(np.degrees(np.arctan2(p[:, 1], p[:, 0])))) == pytest.approx(60.0, abs=1.0)
+    assert len(p) == 121
+    behind = planar_scan_W(scene, np.array([0.0, 0.0, 0.15]), np.pi, fov_deg=180.0)  # facing away: only ±90°
+    assert len(behind) == 0
+    noisy = planar_scan_W(scene, np.array([0.0, 0.0, 0.15]), 0.0, rng=np.random.default_rng(0))
+    assert 0.005 < np.std(noisy[:, 0] - 2.0) < 0.04 and len(noisy) == len(p)

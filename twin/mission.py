@@ -13,8 +13,10 @@ fleet learns the environment. The loop is the paper's:
 
 Unknown space: transparent for visibility (samples only lie on mapped surfaces, occluders are mapped ones) and
 free for placement and motion, because the robots look where they go and replan as the map grows (a robot
-that saw nothing could not move at all under the conservative rule). Collisions are counted against the true
-geometry at every simulation step, so this choice is measured, not assumed.
+that saw nothing could not move at all under the conservative rule). The ground robots also carry a planar
+laser scanner, as the paper's do: the Kinect sees nothing nearer than 0.5 m nor beside its 62° view, and a
+robot turning past a box corner it never saw would graze it. Collisions are counted against the true geometry
+at every simulation step, so this choice is measured, not assumed.
 """
 from __future__ import annotations
 
@@ -31,6 +33,7 @@ from .motion.deconflict import prioritised_schedule, robot_distance, robot_dista
 from .motion.planner import MapWorld, plan_path
 from .motion.trajectory import trapezoid_trajectory
 from .perception.cloud import depth_image_to_cloud_W
+from .perception.lidar import planar_scan_W
 from .perception.octomap_map import OccupancyMap
 from .perception.quality import map_quality
 from .pipeline import cc_config
@@ -179,6 +182,7 @@ class Mission:
         self.log = log or (lambda *_: None)
         twin = problem.twin
         self.context = twin.diagram.CreateDefaultContext()
+        self._world_scene = ray_scene(problem.V, problem.F)  # the true scene, for simulating the laser scanners
         self.robots = []
         for r in twin.robots:
             q = robot_start(problem, r)
@@ -208,9 +212,9 @@ class Mission:
         self._mp: MapProblem | None = None
         self.cc: CooperativeCMA | None = None
         self.types = self._map_types()
-        # goals far enough apart for one robot to be planned with the other standing there (half a voxel of the
-        # planning world's rounding on top)
-        self._apart_rule = KeepApart(self.scenario, extra=0.5 * self.map.resolution)
+        # goals far enough apart for one robot to be planned with the other standing there (the planning world
+        # has standing robots' exact shapes; 1 cm to spare)
+        self._apart_rule = KeepApart(self.scenario, extra=0.01)
         self.complete = False
         self.stop_reason = ""
         self.meshcat = meshcat
@@ -233,7 +237,8 @@ class Mission:
         self.context.SetTime(self.t)
 
     def capture(self, robots=None) -> None:
-        """Every working robot's depth image -> Kinect noise -> world cloud -> OctoMap (free space by rays)."""
+        """Every working robot's depth image -> Kinect noise -> world cloud -> OctoMap (free space by rays), and
+        each working ground robot's planar laser scan (`mission.lidar_height`)."""
         t0 = time.perf_counter()
         self._pose_all()
         clouds = []
@@ -245,6 +250,14 @@ class Mission:
             intr = r.robot.sensor.default_depth_render_camera().core().intrinsics()
             clouds.append((r, depth, intr))
         t1 = time.perf_counter()
+        h = self.spec.lidar_height
+        for r in robots or self.robots:  # the ground robots' planar laser scanners
+            if r.alive and r.kind == "ground" and h is not None:
+                p_WL = np.array([r.q[0], r.q[1], h])
+                scan = planar_scan_W(self._world_scene, p_WL, float(r.q[-1]),
+                                     rng=self.rng if self.spec.depth_noise else None)
+                if len(scan):
+                    self.map.insert_cloud(scan, p_WL)
         for r, depth, intr in clouds:
             X_WC = self._type_of(r).X_WC(r.q)
             # Kinect noise on the sampled pixels only (same distribution as noising the image, 50x cheaper)
@@ -313,43 +326,26 @@ class Mission:
             hi = np.max([t.upper[:2] for t in self.problem.types], axis=0)
             z_hi = max([t.upper[2] for t in self.problem.types if t.kind == "aerial"] + [1.0])
             occupied = self.map.occupied_centers()
-            if static:
-                occupied = np.vstack([occupied, self._body_voxels(static)])
+            # a standing robot's body, grown so that with the planner's clearance a moving robot keeps the
+            # robot margin from it
+            grow = {k: max(0.0, self.spec.robot_margin - self._clearance(k)) for k in ("ground", "aerial")
+                    if any(t.kind == k for t in self.problem.types)}
+            bodies = [(r.kind, [r.q[0], r.q[1], 0.0] if r.kind == "ground" else r.q[:3], grow) for r in static]
             cache.clear() if len(cache) > 4 else None
             cache[key] = MapWorld(occupied, self.map.resolution, bounds_lo=np.array([lo[0], lo[1], 0.0]),
-                                  bounds_hi=np.array([hi[0], hi[1], z_hi + 0.5]))
+                                  bounds_hi=np.array([hi[0], hi[1], z_hi + 0.5]), bodies=bodies)
             self.timings.plan += time.perf_counter() - t0
         self._world = cache[key]
         return self._world
 
-    def _body_voxels(self, robots) -> np.ndarray:
-        """Voxel centres (on the map's grid) filling each robot's body, grown so that with the planner's
-        clearance padding a moving robot keeps the robot margin from it."""
-        res = self.map.resolution
-        out = []
-        for r in robots:
-            m = max(0.0, self.spec.robot_margin - self._clearance(r.kind))
-            R = ROBOT_RADIUS[r.kind] + m
-            g = np.arange(-R, R + 1e-9, res / 2)
-            if r.kind == "ground":
-                X, Y, Z = np.meshgrid(g, g, np.arange(0.15, 0.5 + m + 1e-9, res / 2), indexing="ij")
-                inside = X ** 2 + Y ** 2 <= R ** 2
-                c = np.array([r.q[0], r.q[1], 0.0])
-            else:
-                X, Y, Z = np.meshgrid(g, g, g, indexing="ij")
-                inside = X ** 2 + Y ** 2 + Z ** 2 <= R ** 2
-                c = r.q[:3]
-            out.append(np.column_stack([X[inside], Y[inside], Z[inside]]) + c)
-        p = np.vstack(out)
-        return np.unique((np.floor(p / res) + 0.5) * res, axis=0)
-
-    def _plan(self, r: FleetRobot, goal: np.ndarray, static: tuple = ()):
+    def _plan(self, r: FleetRobot, goal: np.ndarray, static: tuple = (), *, samples_factor: int = 1):
         t0 = time.perf_counter()
         dims = 2 if r.kind == "ground" else 3
         world = self.world(static)
         # the PRM's batch limit ends a search, not the clock: a timeout would make runs depend on the load
         path = plan_path(world, r.kind, r.q[:dims], goal[:dims], clearance=r.spec.clearance, rng=self.rng,
-                         z_bounds=None if r.kind == "ground" else r.spec.z_bounds, timeout_s=1e9)
+                         z_bounds=None if r.kind == "ground" else r.spec.z_bounds, timeout_s=1e9,
+                         samples=samples_factor * (600 if dims == 2 else 1500))
         traj = None
         if path is not None:
             speed = self.spec.ground_speed if r.kind == "ground" else self.spec.aerial_speed
@@ -385,19 +381,28 @@ class Mission:
         ground = occ[(occ[:, 2] > 0.05 + 0.5 * res) & (occ[:, 2] < 0.6 + res)]
         return {"ground": cKDTree(ground) if len(ground) else None, "aerial": cKDTree(occ) if len(occ) else None}
 
-    def _plan_all(self, goals: dict, static: tuple) -> tuple[dict, list]:
+    def _plan_all(self, goals: dict, static: tuple, standing: tuple = ()) -> tuple[dict, list]:
         """A trajectory for each robot of `goals` (in order) on the map, with the `static` robots as obstacles;
-        a robot planned later also avoids where the earlier ones will stand. Returns ({name: traj}, failed)."""
+        a path that crosses where another robot of `goals` will stand for good, or a `standing` robot (one at
+        its goal already) stands, is planned around those places when it can be. Returns ({name: traj},
+        failed)."""
         by_name = {r.name: r for r in self.robots}
         trajs, failed = {}, []
-        at_goal: list[FleetRobot] = []  # the robots planned so far, where they will end
+        ends = {n: FleetRobot(n, by_name[n].kind, by_name[n].spec, by_name[n].robot, np.asarray(g, float))
+                for n, g in goals.items()}  # the robots where they will end
         for name, goal in goals.items():
             r = by_name[name]
             r.goal = np.asarray(goal, float)
+            others = tuple(e for n, e in ends.items() if n != name) + tuple(standing)
             traj = self._plan(r, r.goal, static)
-            if traj is not None and self._passes(r.kind, traj, at_goal):
-                # its path crosses where an earlier robot will stand for good: plan around those places
-                traj = self._plan(r, r.goal, static + tuple(at_goal)) or traj
+            avoid: tuple = ()
+            for _ in range(2):  # around the robots it would pass, then around any the new path passes
+                crossed = tuple(o for o in others if o not in avoid and self._passes(r.kind, traj, [o])) \
+                    if traj is not None else ()
+                if not crossed:
+                    break
+                avoid += crossed
+                traj = self._plan(r, r.goal, static + avoid) or traj
             if traj is None:
                 failed.append(name)
                 why = getattr(self._world.last_stats, "result", "")
@@ -408,30 +413,63 @@ class Mission:
                 else:
                     self.no_path.add(name)  # the map or a failed robot blocks it for good
                 static += (r,)  # it stays where it is: an obstacle for the robots planned after it
+                ends.pop(name)
                 self.events.append({"t": round(self.t, 2), "event": "no-path", "robot": name, "why": why})
             else:
                 trajs[name] = traj
-                at_goal.append(FleetRobot(name, r.kind, r.spec, r.robot, r.goal))
         return trajs, failed
+
+    def _detour(self, name: str, goals: dict, static: tuple, standing: tuple = (), *, around: str = "ends"):
+        """A path for robot `name`, which no start delay could fit in, around where the other robots of `goals`
+        end (`around="ends"`) or start (`"starts"`), and the `standing` ones; a denser roadmap than a first plan
+        (the gaps between standing robots are narrow). None if there is none."""
+        by_name = {r.name: r for r in self.robots}
+        r = by_name[name]
+        if around == "ends":
+            others = [FleetRobot(n, by_name[n].kind, by_name[n].spec, by_name[n].robot, np.asarray(g, float))
+                      for n, g in goals.items() if n != name]
+        else:
+            others = [by_name[n] for n in goals if n != name]
+        return self._plan(r, r.goal, static + tuple(others) + tuple(standing), samples_factor=4)
 
     def move(self, goals: dict[str, np.ndarray]) -> list[str]:
         """Drive/fly the robots to `goals` (robot -> params) at once; returns the robots that could not get there.
         Captures every capture period, replans a robot whose path the new map blocks, injects faults."""
         by_name = {r.name: r for r in self.robots}
+        there = {n for n, g in goals.items() if np.allclose(by_name[n].q, g, atol=1e-3)}
         static = tuple(r for r in self.robots if r.name not in goals)  # parked robots are obstacles
-        trajs, failed = self._plan_all(goals, static)
+        # robots at their goals already stay: paths keep off them where they can (exactly: the schedule)
+        standing = tuple(by_name[n] for n in there)
+        goals = {n: g for n, g in goals.items() if n not in there}
+        trajs, failed = self._plan_all(goals, static, standing)
         stuck: list[str] = []
         for attempt in range(3):
             sched, bad = self._schedule(trajs, [])
             if not bad or attempt == 2:
                 break
-            # A robot that cannot be scheduled stays where it is. The robots before it were planned as if it
-            # would leave: plan them all again around it (it is an obstacle now), then schedule again.
+            # A robot no start delay can fit in first tries a detour around where the others will stand;
+            # failing that, one around where they stand now, and it goes first (its goal may lie beyond the
+            # others' goals, so it must get there before they do).
+            first = []
+            for name in bad:
+                movers = {n: goals[n] for n in trajs}
+                detour = self._detour(name, movers, static, standing)
+                if detour is None:
+                    detour = self._detour(name, movers, static, standing, around="starts")
+                    first += [name] if detour is not None else []
+                if detour is not None:
+                    trajs[name] = detour
+            trajs = {**{n: trajs[n] for n in first}, **{n: t for n, t in trajs.items() if n not in first}}
+            sched, bad = self._schedule(trajs, [])
+            if not bad:
+                break
+            # Then it stays where it is. The robots before it were planned as if it would leave: plan them all
+            # again around it (it is an obstacle now), and schedule again.
             stuck += bad
             for name in bad:
                 self.events.append({"t": round(self.t, 2), "event": "no-schedule", "robot": name})
             static += tuple(by_name[n] for n in bad)
-            trajs, more = self._plan_all({n: goals[n] for n in trajs if n not in bad}, static)
+            trajs, more = self._plan_all({n: goals[n] for n in trajs if n not in bad}, static, standing)
             failed += more
         for name in bad:
             self.events.append({"t": round(self.t, 2), "event": "no-schedule", "robot": name})

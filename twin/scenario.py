@@ -254,6 +254,7 @@ class MissionSpec:
     acceleration: float = 0.5  # m/s²
     yaw_rate_deg: float = 90.0  # deg/s
     robot_margin: float = 0.15  # m kept between two robots' bodies while they move
+    lidar_height: float | None = 0.15  # m: ground robots' planar laser scanner (paper, Sec. VI-B, VII); None: none
 
 
 @dataclass
@@ -337,4 +338,6 @@ def validate3d(s: Scenario3d, *, file) -> None:
                 "ground_speed", "aerial_speed", "acceleration", "yaw_rate_deg"):
         need(getattr(ms, key) > 0, f"mission.{key}", f"must be > 0, got {getattr(ms, key)}")
     need(ms.robot_margin >= 0, "mission.robot_margin", f"must be >= 0, got {ms.robot_margin}")
+    need(ms.lidar_height is None or 0 < ms.lidar_height < 0.5, "mission.lidar_height",
+         f"must be null or within the ground robot's body (0, 0.5) m, got {ms.lidar_height}")
     need(0 <= o.npde_tolerance < 1, "optimiser.npde_tolerance", "must lie in [0, 1)")

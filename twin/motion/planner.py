@@ -158,12 +158,17 @@ class MapWorld:
     427 aerial boxes build in ~0.8 s, with 500 random speckles added ~940 boxes in ~3.7 s;
     drop_isolated=True removes voxels with no occupied neighbour (a real object smaller than a voxel with
     them). More than `warn_boxes` boxes logs a warning.
+    bodies: other robots standing still, as exact shapes: (kind, p (3,) reference point as in deconflict, grow);
+    a ground robot's cylinder and an aerial robot's sphere, grown (radius and height) by `grow` m, or by
+    grow[moving kind] when it is a dict (the moving robot's clearance pads them further).
     """
 
     def __init__(self, occupied_W, resolution: float, *, bounds_lo, bounds_hi, floor_z: float = 0.05,
                  clearance: float | dict = 0.1, max_clearance: float = 0.5, close: int = 1,
-                 drop_isolated: bool = False, warn_boxes: int = 1000, edge_step: float | None = None):
+                 drop_isolated: bool = False, warn_boxes: int = 1000, edge_step: float | None = None,
+                 bodies=()):
         self.occupied_W = np.asarray(occupied_W, dtype=float).reshape(-1, 3)
+        self.bodies = [(kind, np.asarray(p, float).reshape(3), grow) for kind, p, grow in bodies]
         self.resolution = float(resolution)
         self.bounds_lo = np.asarray(bounds_lo, dtype=float)
         self.bounds_hi = np.asarray(bounds_hi, dtype=float)
@@ -224,6 +229,15 @@ class MapWorld:
         friction = CoulombFriction(0.6, 0.5)
         for i, (p, s) in enumerate(zip(p_WB, sizes)):
             plant.RegisterCollisionGeometry(world, RigidTransform(p), Box(*s), f"voxels_{i}", friction)
+        for i, (other, p, grow) in enumerate(self.bodies):  # standing robots, exact
+            grow = float(grow[kind] if isinstance(grow, dict) else grow)
+            if other == "ground":
+                h = GROUND_HEIGHT + grow
+                plant.RegisterCollisionGeometry(world, RigidTransform([p[0], p[1], h / 2]),
+                                                Cylinder(GROUND_RADIUS + grow, h), f"robot_{i}", friction)
+            else:
+                plant.RegisterCollisionGeometry(world, RigidTransform(p), Sphere(AERIAL_RADIUS + grow), f"robot_{i}",
+                                                friction)
         # 3. the robot: translation joints only (x, y or x, y, z), its collision shape is round so yaw is moot
         inst = plant.AddModelInstance(f"{kind}_robot")
         light = SpatialInertia(1e-3, np.zeros(3), UnitInertia.SolidSphere(0.01))

@@ -8,14 +8,16 @@
   uses).
 - `octomap_map`: `OccupancyMap`, an octomap-python OcTree with ray insertion of clouds, voxel sets at the map's
   resolution, per-point state, exposed voxel faces as triangles for ray casting, PCA surface normals, .bt files.
+- `lidar`: `planar_scan_W`, the ground robots' planar laser range finder (ray cast against the true scene).
 - `quality`: `voxelise_triangles` of the true geometry and `map_quality` (precision / recall of the map).
 """
 from .cloud import depth_image_to_cloud_W, depth_to_points_C, points_to_world, voxel_downsample
 from .noise import (clip_to_range, disparity_step_depth, kinect_axial_sigma, kinect_depth_noise,
                     kinect_disparity_quantise)
+from .lidar import planar_scan_W
 from .octomap_map import OccupancyMap
 from .quality import map_quality, voxelise_triangles
 
 __all__ = ["OccupancyMap", "clip_to_range", "depth_image_to_cloud_W", "depth_to_points_C",
            "disparity_step_depth", "kinect_axial_sigma", "kinect_depth_noise", "kinect_disparity_quantise",
-           "map_quality", "points_to_world", "voxel_downsample", "voxelise_triangles"]
+           "map_quality", "planar_scan_W", "points_to_world", "voxel_downsample", "voxelise_triangles"]

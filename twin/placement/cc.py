@@ -146,7 +146,9 @@ class CooperativeCMA:
             for _ in range(tries):
                 j = self.rng.choice(len(errors), p=errors / errors.sum())
                 params = t.aim(region.points_W[j], region.normals_W[j], float(region.required[j]), self.rng)
-                if params is None or not self._apart_from_all(t, params):
+                if params is not None and not self._apart_from_all(t, params):
+                    params = self._pushed_apart(t, params)  # beside the robot already there
+                if params is None:
                     continue
                 d = self.evaluator.density(Sensor(t.camera, t.X_WC(params)))
                 self.evaluations += 1
@@ -159,7 +161,8 @@ class CooperativeCMA:
         return self.apart is None or all(self.apart(sensor_type, params, o.type, o.representative)
                                          for o in self.population if o is not skip)
 
-    def _pushed_apart(self, sp: Species, params: np.ndarray) -> np.ndarray | None:
+    def _pushed_apart(self, sensor_type: SensorType, params: np.ndarray, skip: Species | None = None
+                      ) -> np.ndarray | None:
         """Beyond the paper: a candidate too close to other robots is repaired, moved straight away from each in
         turn (`apart.push`), rather than discarded; None if the hook cannot push or the repair does not hold
         (still too close, outside the box or colliding). Without it, a species could not pass another one and
@@ -170,13 +173,13 @@ class CooperativeCMA:
         q = np.asarray(params, float)
         for _ in range(3):
             close = [o for o in self.population
-                     if o is not sp and not self.apart(sp.type, q, o.type, o.representative)]
+                     if o is not skip and not self.apart(sensor_type, q, o.type, o.representative)]
             if not close:
                 break
             for o in close:
-                q = push(sp.type, q, o.type, o.representative)
-        q = np.clip(q, sp.type.lower, sp.type.upper)  # into the box
-        if sp.type.feasible(q) and self._apart_from_all(sp.type, q, skip=sp):
+                q = push(sensor_type, q, o.type, o.representative)
+        q = np.clip(q, sensor_type.lower, sensor_type.upper)  # into the box
+        if sensor_type.feasible(q) and self._apart_from_all(sensor_type, q, skip=skip):
             return q
         return None
 
@@ -239,7 +242,7 @@ class CooperativeCMA:
                 params = sp.type.from_unit(u)
                 ok = sp.type.feasible(params)
                 if ok and not self._apart_from_all(sp.type, params, skip=sp):
-                    params = self._pushed_apart(sp, params)
+                    params = self._pushed_apart(sp.type, params, skip=sp)
                     ok = params is not None
                     if ok:  # the repaired candidate replaces the sampled one
                         candidates[j] = u = sp.type.to_unit(params)
