@@ -314,7 +314,7 @@ def test_keep_apart_needs_the_margin_and_pushes_straight_out_to_it():
 
     from twin.pipeline3d import KeepApart
     from twin.scenario import load_scenario
-    scenario = load_scenario(ROOT / "scenarios" / "building.yaml")  # margin 0.15, clearances 0.1
+    scenario = load_scenario(ROOT / "scenarios" / "museum.yaml")  # margin 0.15 (the default), clearances 0.1
     keep = KeepApart(scenario, extra=0.05)
     g, a = SimpleNamespace(kind="ground"), SimpleNamespace(kind="aerial")
     assert keep.need("ground", "aerial") == pytest.approx(0.2)
