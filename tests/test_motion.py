@@ -10,7 +10,7 @@ import pytest
 from twin.motion.deconflict import min_separation, prioritised_schedule, robot_distance
 from twin.motion.planner import (MapWorld, PlanningStats, close_voxels, drop_isolated_voxels, merge_voxels,
                                  plan_path, voxel_boxes)
-from twin.motion.trajectory import trapezoid_trajectory, wrap_angle
+from twin.motion.trajectory import braking_trajectory, trapezoid_trajectory, wrap_angle
 
 RES = 0.1
 ROOT = Path(__file__).resolve().parents[1]
@@ -340,3 +340,22 @@ def test_standing_robots_are_exact_shapes_kept_at_the_margin():
         for q in probes:
             gap = robot_distance(kind, q, body_kind, q_body)
             assert world.free(kind, q) == (gap > 0.15), (kind, q, gap)
+
+
+@pytest.mark.parametrize("t, distance", [(3.0, 0.4**2 / (2 * 0.5)),  # cruising at 0.4 m/s: v²/(2a) = 0.16 m
+                                         (0.3, None), (10.2, None)])  # accelerating; braking already
+def test_braking_stops_on_the_path_within_the_limits(t, distance):
+    tr = trapezoid_trajectory([np.array([0.0, 0.0]), np.array([4.0, 0.0])], v_max=0.4, a_max=0.5, yaw_start=0.0,
+                              yaw_goal=0.0, yaw_rate_max=math.radians(90))
+    b = braking_trajectory(tr, t, 0.5)
+    ts = np.arange(b.start_time(), b.end_time() + 1e-9, 0.005)
+    Q = b.values(ts)
+    v = np.diff(Q[:, 0]) / 0.005
+    assert np.allclose(Q[0], tr.value(t)) and np.allclose(Q[:, 1:], 0.0)  # from where it is, along the path
+    assert np.all(v >= -1e-9) and v.max() <= 0.4 + 1e-6 and abs(v[-1]) < 0.01  # forward, to rest
+    assert np.abs(np.diff(v) / 0.005).max() <= 0.5 * 1.05  # the deceleration limit holds
+    if distance is not None:
+        assert Q[-1, 0] - Q[0, 0] == pytest.approx(distance, rel=0.02)
+    if t == 10.2:  # already braking to the end of the segment: that is the stop
+        assert np.allclose(Q[-1], [4.0, 0.0, 0.0], atol=1e-6)
+    assert braking_trajectory(tr, tr.end_time() + 1.0, 0.5).polynomial is None  # at rest: it holds

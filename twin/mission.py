@@ -31,7 +31,7 @@ from scipy.spatial import cKDTree
 
 from .motion.deconflict import prioritised_schedule, robot_distance, robot_distances
 from .motion.planner import MapWorld, plan_path
-from .motion.trajectory import trapezoid_trajectory
+from .motion.trajectory import braking_trajectory, trapezoid_trajectory
 from .perception.cloud import depth_image_to_cloud_W
 from .perception.lidar import planar_scan_W
 from .perception.octomap_map import OccupancyMap
@@ -199,6 +199,7 @@ class Mission:
         self.collisions = {"robot_environment": 0, "robot_robot": 0}
         self._touching: set = set()
         self.min_robot_distance = math.inf
+        self.emergency_stops = 0  # stops not time-parameterised (the guard, or a block too near to brake for)
         self.rounds: list[dict] = []
         self.history: list[list[float]] = []
         self.events: list[dict] = []
@@ -479,13 +480,40 @@ class Mission:
             self._draw_paths(trajs)
         next_capture = self.t + self.spec.capture_period_s
         waited: dict[str, float] = {}
+        held: set[str] = set()  # robots the guard holds now
+        braking: set[str] = set()  # robots braking to replan at rest
+
+        def replan(name: str) -> None:
+            """From where the robot stands, around the robots standing now; it keeps its goal."""
+            r = by_name[name]
+            now_static = tuple(o for o in self.robots if o.name not in trajs and o is not r)
+            new = self._plan(r, r.goal, now_static)
+            if new is None:
+                failed.append(name)
+                self.no_path.add(name)
+                self.events.append({"t": round(self.t, 2), "event": "no-path", "robot": name,
+                                    "why": getattr(self._world.last_stats, "result", "")})
+            else:
+                sched, bad = self._schedule({name: new}, [], moving=trajs)
+                trajs.update(sched)
+                failed.extend(bad)
+                if bad:
+                    self.events.append({"t": round(self.t, 2), "event": "no-schedule", "robot": name})
+
         while trajs:
             self.t += self.spec.step_s
             t0 = time.perf_counter()
+            stopped = []
             for name, traj in list(trajs.items()):
                 r = by_name[name]
                 q = np.asarray(traj.value(min(self.t, traj.end_time())), float)
                 if self._would_bump(r, q):  # the reactive guard: wait here, the trajectory slides in time
+                    if name not in held:
+                        held.add(name)
+                        dq = traj.value(self.t - self.spec.step_s) - traj.value(self.t - 2 * self.spec.step_s)
+                        if np.linalg.norm(dq[:-1]) > 1e-9:  # it was driving: an emergency stop, at once
+                            self.emergency_stops += 1
+                            self.events.append({"t": round(self.t, 2), "event": "guard-stop", "robot": name})
                     trajs[name] = traj.delayed(self.spec.step_s)
                     waited[name] = waited.get(name, 0.0) + self.spec.step_s
                     if waited[name] > MAX_WAIT_S:
@@ -493,10 +521,16 @@ class Mission:
                         failed.append(name)
                         self.events.append({"t": round(self.t, 2), "event": "gave-up-waiting", "robot": name})
                     continue
+                held.discard(name)
                 r.travelled += float(np.linalg.norm(q[:-1] - r.q[:-1]))
                 r.q = q
                 if self.t >= traj.end_time():
                     del trajs[name]
+                    if name in braking:
+                        stopped.append(name)
+            for name in stopped:  # at rest after braking: plan again
+                braking.discard(name)
+                replan(name)
             self._inject_faults(trajs)
             self._check_collisions()
             self.timings.simulate += time.perf_counter() - t0
@@ -507,22 +541,21 @@ class Mission:
                 trees = self._obstacle_trees()
                 for name, traj in list(trajs.items()):
                     r = by_name[name]
-                    if self._blocked_ahead(r, traj, trees[r.kind]):
-                        self.events.append({"t": round(self.t, 2), "event": "replan", "robot": name})
-                        del trajs[name]
-                        now_static = tuple(o for o in self.robots if o.name not in trajs and o is not r)
-                        new = self._plan(r, r.goal, now_static)  # from where it stands (it stops to replan)
-                        if new is None:
-                            failed.append(name)
-                            self.no_path.add(name)
-                            self.events.append({"t": round(self.t, 2), "event": "no-path", "robot": name,
-                                                "why": getattr(self._world.last_stats, "result", "")})
-                        else:
-                            sched, bad = self._schedule({name: new}, [], moving=trajs)
-                            trajs.update(sched)
-                            failed += bad
-                            if bad:
-                                self.events.append({"t": round(self.t, 2), "event": "no-schedule", "robot": name})
+                    if name in braking or not self._blocked_ahead(r, traj, trees[r.kind]):
+                        continue
+                    # The new map blocks the path: brake along it (a_max) and replan at rest, unless braking
+                    # itself comes too close; then it stops at once.
+                    brake = braking_trajectory(traj, self.t, self.spec.acceleration)
+                    if brake.polynomial is not None and not self._blocked_ahead(r, brake, trees[r.kind]):
+                        trajs[name] = brake
+                        braking.add(name)
+                        self.events.append({"t": round(self.t, 2), "event": "brake-to-replan", "robot": name})
+                        continue
+                    self.events.append({"t": round(self.t, 2), "event": "replan", "robot": name})
+                    if brake.polynomial is not None:
+                        self.emergency_stops += 1
+                    del trajs[name]
+                    replan(name)
             if self.t > self.spec.max_sim_time_s:
                 self.stop_reason = "sim-time"
                 failed += list(trajs)  # they did not get there
@@ -848,6 +881,7 @@ class Mission:
             "sim_time_s": self.t, "history": self.history, "seed": self.seed, "rounds": self.rounds,
             "travel_m": {r.name: round(r.travelled, 3) for r in self.robots},
             "collisions": dict(self.collisions), "min_robot_distance_m": self.min_robot_distance,
+            "emergency_stops": self.emergency_stops,
             "failed_robots": [r.name for r in self.robots if not r.alive],
             "map_stats": self.map.stats(), "map_quality": quality, "timings_s": self.timings.to_json(),
             "events": self.events, "scenario": self.scenario.name, "visibility": "embree (map)",

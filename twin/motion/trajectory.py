@@ -157,3 +157,43 @@ def trapezoid_trajectory(waypoints, *, v_max: float, a_max: float, yaw_start: fl
         return Trajectory.hold(kind, q[0], t0)
     pp = PiecewisePolynomial.CubicHermite(np.array(breaks), np.array(q).T, np.array(qd).T)
     return Trajectory(pp, kind, length=length)
+
+
+def braking_trajectory(traj: Trajectory, t: float, a_max: float, *, dt: float = 0.05) -> Trajectory:
+    """The robot on `traj` brakes to rest from time t along the same path, at most a_max (m/s²).
+
+    Cruising (speed v): the rest of the path is re-timed by the warp φ(τ) = τ − τ²/(2T), T = v / a_max, so the
+    speed falls linearly to 0 over v²/(2 a_max) of path. Accelerating: T = 2 v / a_max, because the path's own
+    speed may reach 2 v over the warp (its acceleration, scaled by φ'², only offsets the braking). Already braking (to a
+    vertex) or turning in place: the trajectory up to its next rest is the stop. At rest: a hold. Knots every
+    ≤ dt with the exact warped velocity q̇ φ', joined by cubic Hermite segments."""
+    q_now = traj.value(t)
+    if traj.polynomial is None or t >= traj.end_time():
+        return Trajectory.hold(traj.kind, q_now, t)
+    t = max(t, traj.start_time())
+    d = 2 if traj.kind == "ground" else 3
+    qdot = traj.polynomial.derivative(1)
+
+    def speed(time: float) -> float:
+        return float(np.linalg.norm(qdot.value(time).ravel()[:d]))
+
+    if np.linalg.norm(qdot.value(t).ravel()) < 1e-6:
+        return Trajectory.hold(traj.kind, q_now, t)
+    v = speed(t)
+    if v < 1e-6 or speed(min(t + 1e-3, traj.end_time())) < v - 1e-9:
+        # turning in place, or braking already: on to the next rest
+        rests = [b for b in traj.polynomial.get_segment_times()
+                 if b > t + 1e-9 and np.linalg.norm(qdot.value(b).ravel()) < 1e-6]
+        t_end = min(rests) if rests else traj.end_time()
+        times = ts = np.linspace(t, t_end, max(2, int(math.ceil((t_end - t) / dt)) + 1))
+        rate = np.ones(len(ts))
+    else:  # cruising: T = v / a_max; accelerating: twice that, as the path's own speed may double meanwhile
+        accelerating = speed(min(t + 1e-3, traj.end_time())) > v + 1e-9
+        T = (2.0 if accelerating else 1.0) * v / a_max
+        tau = np.linspace(0.0, T, max(2, int(math.ceil(T / dt)) + 1))
+        times, ts, rate = t + tau, t + tau - tau ** 2 / (2 * T), 1.0 - tau / T  # rate = φ'(τ)
+    Q = traj.values(ts)
+    Qd = np.array([qdot.value(x).ravel() for x in ts]) * rate[:, None]
+    Qd[-1] = 0.0
+    length = float(np.sum(np.linalg.norm(np.diff(Q[:, :d], axis=0), axis=1)))
+    return Trajectory(PiecewisePolynomial.CubicHermite(times, Q.T, Qd.T), traj.kind, length=length)
