@@ -53,6 +53,22 @@ def test_unknown_museum_run_maps_moves_and_covers_without_collisions(tmp_path):
 
 
 @pytest.mark.slow
+def test_car_door_robots_crowding_the_door_all_get_there_without_collisions(tmp_path):
+    """Four ground robots in front of a 1 m door, behind cartons the Kinects cannot see beside them: every robot
+    drives (none stays stuck behind another's goal), nobody touches a carton or another robot, and the door is
+    mostly covered after a few rounds."""
+    out = tmp_path / "cd"
+    text = "{region: {samples: 500}, mission: {max_rounds: 6}}"
+    assert main(["run", str(ROOT / "scenarios/car_door_room.yaml"), "--out", str(out), "--seed", "0", "--quiet",
+                 "--scenario-text", text]) == 0
+    rec = json.loads((out / "result.json").read_text())
+    assert rec["collisions"] == {"robot_environment": 0, "robot_robot": 0}
+    assert rec["min_robot_distance_m"] >= 0.1 - 1e-6  # the scenario's robot_margin
+    assert all(d > 3.0 for d in rec["travel_m"].values()), rec["travel_m"]  # all crossed the room
+    assert len(rec["sensors"]) == 4 and rec["npde"] < 0.25, rec["rounds"]
+
+
+@pytest.mark.slow
 def test_a_failed_robot_stops_and_the_run_completes_from_a_saved_map(tmp_path):
     """--map PATH.bt (pre-loaded) and --fail: the failed robot never moves after T and is not in the layout."""
     first = tmp_path / "first"
