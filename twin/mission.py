@@ -164,6 +164,7 @@ def map_region(occ_map: OccupancyMap, problem: Problem3D, rng: np.random.Generat
         required = uniform_required_density(len(points), rg.density)
     else:
         required = pixel_density(problem.virtual_camera, problem.X_WV, points, normals)
+    required = required * problem.scenario.mission.map_density_margin
     return Region(points, normals, required), (V, F), faces
 
 
@@ -433,9 +434,11 @@ class Mission:
             others = [by_name[n] for n in goals if n != name]
         return self._plan(r, r.goal, static + tuple(others) + tuple(standing), samples_factor=4)
 
-    def move(self, goals: dict[str, np.ndarray]) -> list[str]:
+    def move(self, goals: dict[str, np.ndarray], *, one_by_one: bool = True) -> list[str]:
         """Drive/fly the robots to `goals` (robot -> params) at once; returns the robots that could not get there.
-        Captures every capture period, replans a robot whose path the new map blocks, injects faults."""
+        Captures every capture period, replans a robot whose path the new map blocks, injects faults. Robots
+        that could not be scheduled with the others then go one at a time (`one_by_one`), each around the
+        others where they stand: slower, but a tight formation that must reshuffle gets there."""
         by_name = {r.name: r for r in self.robots}
         there = {n for n, g in goals.items() if np.allclose(by_name[n].q, g, atol=1e-3)}
         static = tuple(r for r in self.robots if r.name not in goals)  # parked robots are obstacles
@@ -475,6 +478,7 @@ class Mission:
         for name in bad:
             self.events.append({"t": round(self.t, 2), "event": "no-schedule", "robot": name})
         trajs = sched
+        waiting = [n for n in stuck + bad]  # they may go one by one after the others
         failed += stuck + bad
         if self.live:
             self._draw_paths(trajs)
@@ -562,7 +566,34 @@ class Mission:
                 break
         self.capture()
         self._publish()
+        if one_by_one and waiting and self.stop_reason != "sim-time":
+            for _ in range(2):  # two passes: one robot's move may free another's way
+                progress = False
+                for name in list(waiting):
+                    r = by_name[name]
+                    if r.alive and name not in self.no_path and not self.move({name: goals[name]}, one_by_one=False):
+                        waiting.remove(name)
+                        failed.remove(name)
+                        progress = True
+                        self.events.append({"t": round(self.t, 2), "event": "moved-alone", "robot": name})
+                if not progress or not waiting:
+                    break
         return failed
+
+    def _layout_after_move(self, goals: dict, unreachable: list) -> dict:
+        """The robots that hold a layout pose after a move: those that reached their goals, and those of the
+        previous layout that could not leave it (they still stand there and see)."""
+        by_name = {r.name: r for r in self.robots}
+        layout = {}
+        for name, s in goals.items():
+            r = by_name[name]
+            if not r.alive:
+                continue
+            if name not in unreachable:
+                layout[name] = s
+            elif name in self.layout and np.allclose(r.q, self.layout[name].params, atol=1e-6):
+                layout[name] = self.layout[name]
+        return layout
 
     def _draw_paths(self, trajs: dict) -> None:
         """Meshcat: each moving robot's planned path as a line (ground paths just above the floor)."""
@@ -835,8 +866,7 @@ class Mission:
                     self.cc.remove_species(sp)  # its pose is infeasible now; CC may add another species
                 if not species:  # it was the incumbent's pose: that layout cannot be had
                     self.cc.forget_incumbent()
-            self.layout = {name: s for name, s in goals.items() if name not in unreachable
-                           and next(r for r in self.robots if r.name == name).alive}
+            self.layout = self._layout_after_move(goals, unreachable)
             self._handle_failures()
             mp = self.map_problem()
             npde_map, placed = self.achieved(mp.evaluator)

@@ -254,6 +254,9 @@ class MissionSpec:
     acceleration: float = 0.5  # m/s²
     yaw_rate_deg: float = 90.0  # deg/s
     robot_margin: float = 0.15  # m kept between two robots' bodies while they move
+    # the map asks this much more density than the truth would: a layout tuned to the map's samples sits at
+    # their threshold, and the true samples (other points, centimetres off) then fall just short
+    map_density_margin: float = 1.05
     lidar_height: float | None = 0.15  # m: ground robots' planar laser scanner (paper, Sec. VI-B, VII); None: none
 
 
@@ -338,6 +341,7 @@ def validate3d(s: Scenario3d, *, file) -> None:
                 "ground_speed", "aerial_speed", "acceleration", "yaw_rate_deg"):
         need(getattr(ms, key) > 0, f"mission.{key}", f"must be > 0, got {getattr(ms, key)}")
     need(ms.robot_margin >= 0, "mission.robot_margin", f"must be >= 0, got {ms.robot_margin}")
+    need(ms.map_density_margin >= 1.0, "mission.map_density_margin", f"must be >= 1, got {ms.map_density_margin}")
     need(ms.lidar_height is None or 0 < ms.lidar_height < 0.5, "mission.lidar_height",
          f"must be null or within the ground robot's body (0, 0.5) m, got {ms.lidar_height}")
     need(0 <= o.npde_tolerance < 1, "optimiser.npde_tolerance", "must lie in [0, 1)")
