@@ -24,6 +24,7 @@ import dataclasses
 import math
 import time
 from dataclasses import dataclass
+from types import SimpleNamespace
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
@@ -190,6 +191,7 @@ class Mission:
             if q is None:
                 raise MissionError(f"robot {r.name} has no start pose: an unknown-map run needs fleet[].starts")
             self.robots.append(FleetRobot(r.name, r.type, r.spec, r, np.asarray(q, float)))
+        self._home = {r.name: r.q.copy() for r in self.robots}  # the starts: free, and apart from each other
         names = {r.name for r in self.robots}
         for name, _ in self.failures:
             if name not in names:
@@ -333,7 +335,13 @@ class Mission:
             grow = {k: max(0.0, self.spec.robot_margin - self._clearance(k)) for k in ("ground", "aerial")
                     if any(t.kind == k for t in self.problem.types)}
             bodies = [(r.kind, [r.q[0], r.q[1], 0.0] if r.kind == "ground" else r.q[:3], grow) for r in static]
-            cache.clear() if len(cache) > 4 else None
+            # A world holds two SceneGraphs whose collision filters grow as the square of the boxes (~1 GB at
+            # 2,000 boxes): keep the worlds of this map revision only, two at most.
+            for k in [k for k in cache if k[0] != self.map.revision]:
+                del cache[k]
+            if len(cache) >= 2:
+                cache.clear()
+            self._world = None
             cache[key] = MapWorld(occupied, self.map.resolution, bounds_lo=np.array([lo[0], lo[1], 0.0]),
                                   bounds_hi=np.array([hi[0], hi[1], z_hi + 0.5]), bodies=bodies)
             self.timings.plan += time.perf_counter() - t0
@@ -579,6 +587,22 @@ class Mission:
                 if not progress or not waiting:
                     break
         return failed
+
+    def _out_of_the_way(self, goals: dict) -> dict:
+        """Robots the layout does not use stay where they are, unless they stand where a layout robot must go:
+        those go back to where they started (free, and apart from the other starts)."""
+        out = {}
+        for p in self.robots:
+            if not p.alive or p.name in goals:
+                continue
+            for name, g in goals.items():
+                r = next(o for o in self.robots if o.name == name)
+                if not self._apart_rule(SimpleNamespace(kind=r.kind), g, SimpleNamespace(kind=p.kind), p.q):
+                    out[p.name] = self._home[p.name]
+                    self.events.append({"t": round(self.t, 2), "event": "out-of-the-way", "robot": p.name,
+                                        "for": name})
+                    break
+        return out
 
     def _layout_after_move(self, goals: dict, unreachable: list) -> dict:
         """The robots that hold a layout pose after a move: those that reached their goals, and those of the
@@ -853,7 +877,9 @@ class Mission:
                 sensors, species = best, {}
             goals = self.assign(sensors)
             self.no_path = set()
-            unreachable = self.move({name: s.params for name, s in goals.items()})
+            moves = {name: s.params for name, s in goals.items()}
+            moves.update(self._out_of_the_way(moves))
+            unreachable = [n for n in self.move(moves) if n in goals]
             for name in unreachable:
                 r = next(r for r in self.robots if r.name == name)
                 self.events.append({"t": round(self.t, 2), "event": "unreachable", "robot": name,
