@@ -24,7 +24,6 @@ import dataclasses
 import math
 import time
 from dataclasses import dataclass
-from types import SimpleNamespace
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
@@ -191,7 +190,8 @@ class Mission:
             if q is None:
                 raise MissionError(f"robot {r.name} has no start pose: an unknown-map run needs fleet[].starts")
             self.robots.append(FleetRobot(r.name, r.type, r.spec, r, np.asarray(q, float)))
-        self._home = {r.name: r.q.copy() for r in self.robots}  # the starts: free, and apart from each other
+        self._home = {r.name: r.q.copy() for r in self.robots}
+        self._by_name = {r.name: r for r in self.robots}  # the starts: free, and apart from each other
         names = {r.name for r in self.robots}
         for name, _ in self.failures:
             if name not in names:
@@ -335,7 +335,7 @@ class Mission:
             grow = {k: max(0.0, self.spec.robot_margin - self._clearance(k)) for k in ("ground", "aerial")
                     if any(t.kind == k for t in self.problem.types)}
             bodies = [(r.kind, [r.q[0], r.q[1], 0.0] if r.kind == "ground" else r.q[:3], grow) for r in static]
-            # A world holds two SceneGraphs whose collision filters grow as the square of the boxes (~1 GB at
+            # A world holds two SceneGraphs whose collision filters grow as the square of the boxes (GBs at
             # 2,000 boxes): keep the worlds of this map revision only, two at most.
             for k in [k for k in cache if k[0] != self.map.revision]:
                 del cache[k]
@@ -398,8 +398,7 @@ class Mission:
         failed)."""
         by_name = {r.name: r for r in self.robots}
         trajs, failed = {}, []
-        ends = {n: FleetRobot(n, by_name[n].kind, by_name[n].spec, by_name[n].robot, np.asarray(g, float))
-                for n, g in goals.items()}  # the robots where they will end
+        ends = {n: self._standing_at(n, g) for n, g in goals.items()}  # the robots where they will end
         for name, goal in goals.items():
             r = by_name[name]
             r.goal = np.asarray(goal, float)
@@ -407,7 +406,7 @@ class Mission:
             traj = self._plan(r, r.goal, static)
             avoid: tuple = ()
             for _ in range(2):  # around the robots it would pass, then around any the new path passes
-                crossed = tuple(o for o in others if o not in avoid and self._passes(r.kind, traj, [o])) \
+                crossed = self._crossed(r.kind, traj, [o for o in others if o not in avoid]) \
                     if traj is not None else ()
                 if not crossed:
                     break
@@ -429,6 +428,11 @@ class Mission:
                 trajs[name] = traj
         return trajs, failed
 
+    def _standing_at(self, name: str, q) -> FleetRobot:
+        """Robot `name` as it will stand at q (an obstacle for planning, not the robot itself)."""
+        r = self._by_name[name]
+        return FleetRobot(name, r.kind, r.spec, r.robot, np.asarray(q, float))
+
     def _detour(self, name: str, goals: dict, static: tuple, standing: tuple = (), *, around: str = "ends"):
         """A path for robot `name`, which no start delay could fit in, around where the other robots of `goals`
         end (`around="ends"`) or start (`"starts"`), and the `standing` ones; a denser roadmap than a first plan
@@ -436,8 +440,7 @@ class Mission:
         by_name = {r.name: r for r in self.robots}
         r = by_name[name]
         if around == "ends":
-            others = [FleetRobot(n, by_name[n].kind, by_name[n].spec, by_name[n].robot, np.asarray(g, float))
-                      for n, g in goals.items() if n != name]
+            others = [self._standing_at(n, g) for n, g in goals.items() if n != name]
         else:
             others = [by_name[n] for n in goals if n != name]
         return self._plan(r, r.goal, static + tuple(others) + tuple(standing), samples_factor=4)
@@ -596,8 +599,7 @@ class Mission:
             if not p.alive or p.name in goals:
                 continue
             for name, g in goals.items():
-                r = next(o for o in self.robots if o.name == name)
-                if not self._apart_rule(SimpleNamespace(kind=r.kind), g, SimpleNamespace(kind=p.kind), p.q):
+                if not self._apart_rule.kinds_apart(self._by_name[name].kind, g, p.kind, p.q):
                     out[p.name] = self._home[p.name]
                     self.events.append({"t": round(self.t, 2), "event": "out-of-the-way", "robot": p.name,
                                         "for": name})
@@ -628,12 +630,13 @@ class Mission:
             P = np.column_stack([Q[:, :2], np.full(len(Q), 0.03)]) if traj.kind == "ground" else Q[:, :3]
             self.meshcat.SetLine(f"/twin/paths/{name}", P.T, 2.0, Rgba(0.95, 0.5, 0.1, 1.0))
 
-    def _passes(self, kind: str, traj, robots) -> bool:
-        """Does the trajectory come within the robot margin of any of `robots` (standing still)?"""
+    def _crossed(self, kind: str, traj, robots) -> tuple:
+        """The `robots` (standing still) that the trajectory comes within the robot margin of."""
         if not robots:
-            return False
+            return ()
         Q = traj.values(np.arange(traj.start_time(), traj.end_time() + 0.2, 0.2))
-        return any(robot_distances(kind, Q, o.kind, o.q[None]).min() < self.spec.robot_margin for o in robots)
+        return tuple(o for o in robots
+                     if robot_distances(kind, Q, o.kind, o.q[None]).min() < self.spec.robot_margin)
 
     def _would_bump(self, r: FleetRobot, q: np.ndarray) -> bool:
         """Would this step bring robot r closer than half the robot margin to another robot (and closer than it
@@ -699,7 +702,7 @@ class Mission:
         return self.world().free(kind, q)
 
     def _clearance(self, kind: str) -> float:
-        return max(sp.clearance for sp in self.scenario.fleet if sp.type == kind)
+        return self._apart_rule.clearance[kind]  # the largest of that kind's fleet entries
 
     def _keep_off(self, kind: str) -> float:
         """How far a robot's body stays from a standing robot's body in the planning world: the robot margin

@@ -170,8 +170,12 @@ class KeepApart:
         return max(self.margin, self.clearance[kind_a], self.clearance[kind_b]) + self.extra
 
     def __call__(self, type_a, q_a, type_b, q_b) -> bool:
+        return self.kinds_apart(type_a.kind, q_a, type_b.kind, q_b)
+
+    def kinds_apart(self, kind_a: str, q_a, kind_b: str, q_b) -> bool:
+        """The rule for robot kinds ("ground" / "aerial") rather than sensor types."""
         from .motion.deconflict import robot_distance
-        return robot_distance(type_a.kind, q_a, type_b.kind, q_b) >= self.need(type_a.kind, type_b.kind)
+        return robot_distance(kind_a, q_a, kind_b, q_b) >= self.need(kind_a, kind_b)
 
     def push(self, type_a, q_a, type_b, q_b) -> np.ndarray:
         """q_a moved away from q_b (horizontally, or in 3D for two aerial robots) until the bodies are `need`

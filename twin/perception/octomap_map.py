@@ -67,6 +67,7 @@ class OccupancyMap:
         self._hit_codes = np.zeros(0, np.int64)
         self._hit_sums = np.zeros((0, 3))
         self._hit_counts = np.zeros(0, np.int64)
+        self._hit_pending: list[np.ndarray] = []  # end points not merged yet (merged when the means are read)
 
     # -- updates ---------------------------------------------------------------------------------------------
     def insert_cloud(self, p_WP, p_WS, *, discretize=False) -> None:
@@ -81,9 +82,17 @@ class OccupancyMap:
         self.revision += 1
 
     def _add_hits(self, p_W: np.ndarray) -> None:
-        """Accumulate end points into the per-voxel sums (one merge of sorted codes per insert)."""
-        if not len(p_W):
+        """Keep end points for the per-voxel sums; they are merged when the means are next read, not at every
+        insert (a capture inserts one cloud per robot, the means are read once per map revision CC uses)."""
+        if len(p_W):
+            self._hit_pending.append(p_W)
+
+    def _merge_hits(self) -> None:
+        """The pending end points into the sorted per-voxel sums (one merge for all of them)."""
+        if not self._hit_pending:
             return
+        p_W = np.concatenate(self._hit_pending)
+        self._hit_pending = []
         codes = pack_keys(np.floor(p_W / self.resolution).astype(np.int64))
         codes = np.concatenate([self._hit_codes, codes])
         sums = np.concatenate([self._hit_sums, p_W])
@@ -95,10 +104,13 @@ class OccupancyMap:
 
     def hit_means(self, keys) -> tuple[np.ndarray, np.ndarray]:
         """Mean end point (N, 3) of the voxels `keys` (N, 3) and whether any end point fell in each (N,)."""
+        self._merge_hits()
         codes = pack_keys(np.asarray(keys, np.int64).reshape(-1, 3))
-        found = contains(self._hit_codes, codes)
-        i = np.minimum(np.searchsorted(self._hit_codes, codes), max(len(self._hit_codes) - 1, 0))
         means = np.full((len(codes), 3), np.nan)
+        if not len(self._hit_codes):
+            return means, np.zeros(len(codes), bool)
+        i = np.minimum(np.searchsorted(self._hit_codes, codes), len(self._hit_codes) - 1)
+        found = self._hit_codes[i] == codes
         if found.any():
             means[found] = self._hit_sums[i[found]] / self._hit_counts[i[found], None]
         return means, found
@@ -266,6 +278,7 @@ class OccupancyMap:
         copy = octomap.OcTree.read(self.tree.write())
         if not copy.writeBinary(os.fsencode(path)):
             raise OSError(f"could not write OctoMap file {path}")
+        self._merge_hits()
         np.savez_compressed(hits_path(path), codes=self._hit_codes, sums=self._hit_sums, counts=self._hit_counts,
                             resolution=self.resolution)
         return path
