@@ -159,14 +159,86 @@ def test_surface_points_lie_on_the_true_plane_not_on_the_voxel_face(tmp_path):
     faces = np.column_stack([rng.uniform(-0.9, 0.9, 50), np.full(50, 2.0), rng.uniform(-0.9, 0.9, 50)])
     n_face = np.tile([0.0, -1.0, 0.0], (50, 1))  # the exposed face towards the sensor
     p = m.surface_points(faces, n_face)
-    assert np.allclose(p[:, [0, 2]], faces[:, [0, 2]])  # moved along the face normal only
-    assert np.all(np.abs(p[:, 1] - 2.037) < 0.002)  # the face is 3.7 cm off, the estimate < 2 mm
+    assert np.allclose(p[:, [0, 2]], faces[:, [0, 2]], atol=2e-3)  # moved (nearly) along the face normal
+    # the face is 3.7 cm off; the estimate, on each voxel's plane of 25 noisy points, < 3 mm
+    assert np.all(np.abs(p[:, 1] - 2.037) < 0.003)
     m.write(tmp_path / "wall.bt")
     back = OccupancyMap.read(tmp_path / "wall.bt")  # the end-point means travel beside the .bt
     assert np.allclose(back.surface_points(faces, n_face), p)
     (tmp_path / "wall.hits.npz").unlink()
     plain = OccupancyMap.read(tmp_path / "wall.bt")
     assert np.allclose(plain.surface_points(faces, n_face), faces)  # without them the faces stay
+
+
+def test_surface_points_follow_a_tilted_plane_inside_its_voxels():
+    # a wall y = 2.03 + 0.5 x (27 deg to the x axis): the plane through a voxel's mean normal to the face is up
+    # to 2.5 cm off at the voxel's sides; the voxel's own plane is not
+    s = np.arange(-0.495, 0.5, 0.01)
+    x, z = np.meshgrid(s, s)
+    cloud = np.column_stack([x.ravel(), 2.03 + 0.5 * x.ravel(), z.ravel()])
+    m = OccupancyMap(RES)
+    m.insert_cloud(cloud, np.zeros(3))
+    V, F = m.surface_triangles()
+    from twin.placement.visibility import cast_rays, ray_scene
+    rng = np.random.default_rng(3)
+    d = np.column_stack([rng.uniform(-0.15, 0.15, 200), np.ones(200), rng.uniform(-0.15, 0.15, 200)])
+    d /= np.linalg.norm(d, axis=1)[:, None]
+    t, tri, ng = cast_rays(ray_scene(V, F), np.zeros((200, 3)), d)
+    hit = tri >= 0
+    faces, n_face = t[hit, None] * d[hit], ng[hit] / np.linalg.norm(ng[hit], axis=1)[:, None]
+    # the staircase's faces stick out beyond the wall where it only clips a voxel's corner
+    keep = m.surface_support(faces, n_face)
+    assert 0.5 < keep.mean() < 0.95
+    faces, n_face = faces[keep], n_face[keep]
+    p = m.surface_points(faces, n_face)
+    err = np.abs(p[:, 1] - (2.03 + 0.5 * p[:, 0]))
+    assert err.max() < 0.004, err.max()
+    q, normals, supported = m.surface_samples(faces, n_face, np.zeros(3))
+    assert np.allclose(q, p) and supported.all()
+    n_true = np.array([0.5, -1.0, 0.0]) / np.sqrt(1.25)
+    angle = np.degrees(np.arccos(np.clip(normals @ n_true, -1.0, 1.0)))
+    # each voxel's own plane: exact where it shows one (the neighbourhood's staircase gave 2.6 deg median)
+    assert np.median(angle) < 0.1 and angle.max() < 4.0
+
+
+def test_faces_of_a_voxel_an_edge_only_grazes_have_no_support(tmp_path):
+    # a box x >= 0.02, y >= 2.03: the voxel column x in [0, 0.1) holds its edge, filled from x = 0.02 on; the
+    # part of that voxel's -y face at x < 0.02 is beside the surface (true rays there pass the edge)
+    s = np.arange(0.021, 0.6, 0.004)
+    x, z = np.meshgrid(s, np.arange(0.0, 0.3, 0.004))
+    front = np.column_stack([x.ravel(), np.full(x.size, 2.031), z.ravel()])
+    m = OccupancyMap(RES)
+    m.insert_cloud(front, np.array([0.3, 0.0, 0.15]))
+    z = np.full(5, 0.15)
+    probe = np.column_stack([[0.002, 0.006, 0.03, 0.05, 0.095], np.full(5, 2.0), z])
+    n_face = np.tile([0.0, -1.0, 0.0], (5, 1))
+    assert m.surface_support(probe, n_face).tolist() == [False, False, True, True, True]
+    full = np.column_stack([[0.2, 0.25], [2.0, 2.0], [0.15, 0.15]])
+    assert m.surface_support(full, n_face[:2]).all()  # a voxel the surface fills
+    m.write(tmp_path / "edge.bt")
+    back = OccupancyMap.read(tmp_path / "edge.bt")  # the moments travel in the hits file
+    assert back.surface_support(probe, n_face).tolist() == [False, False, True, True, True]
+
+
+def test_normals_at_a_column_edge_are_the_face_s_own():
+    # a 0.5 m column x, y in [0.02, 0.52] + [2.03, 2.53], seen from the front (-y) and the side (-x): near its
+    # edge, voxel centres within 2.5 voxels mix both faces; each face's own planes do not
+    g = np.arange(0.0, 0.3, 0.004)
+    a, z = np.meshgrid(np.arange(0.021, 0.52, 0.004), g)
+    front = np.column_stack([a.ravel(), np.full(a.size, 2.031), z.ravel()])
+    b, z = np.meshgrid(np.arange(2.031, 2.53, 0.004), g)
+    side = np.column_stack([np.full(b.size, 0.021), b.ravel(), z.ravel()])
+    m = OccupancyMap(RES)
+    m.insert_cloud(front, np.array([0.27, 1.0, 0.15]))
+    m.insert_cloud(side, np.array([-1.0, 2.28, 0.15]))
+    x = np.array([0.03, 0.06, 0.09, 0.13, 0.17])  # on the front face, from the edge inwards
+    faces = np.column_stack([x, np.full(5, 2.0), np.full(5, 0.15)])
+    n_face = np.tile([0.0, -1.0, 0.0], (5, 1))
+    p, n, supported = m.surface_samples(faces, n_face, np.array([0.27, 1.0, 0.15]))
+    assert supported.all() and np.allclose(p[:, 1], 2.031, atol=0.003)
+    assert np.all(n @ [0.0, -1.0, 0.0] > np.cos(np.radians(3)))
+    old = m.surface_normals(p, np.array([0.27, 1.0, 0.15]))
+    assert old[0] @ [0.0, -1.0, 0.0] < np.cos(np.radians(10))  # what the neighbourhood gave at the edge
 
 
 def test_end_points_beyond_the_range_do_not_count_as_hits():

@@ -123,10 +123,10 @@ def self_filter(p_WP: np.ndarray, robots: list[FleetRobot], margin: float = 0.1)
 
 def map_region(occ_map: OccupancyMap, problem: Problem3D, rng: np.random.Generator
                ) -> tuple[Region, tuple, np.ndarray]:
-    """Eq. (9) on the map: rays through the virtual camera's pixels hit the map's surface (voxel faces), and
-    each hit moves onto the surface the end points show (`OccupancyMap.surface_points`); normals by PCA; the
-    required density as in the known-map case. Returns the region, the map's (V, F) and the face points the
-    samples came from (where occlusion rays start)."""
+    """Eq. (9) on the map: rays through the virtual camera's pixels hit the map's surface (voxel faces); hits
+    beside their voxel's end points are dropped, the others move onto the surface the end points show and
+    take its normal (`OccupancyMap.surface_samples`); the required density as in the known-map case. Returns
+    the region, the map's (V, F) and the face points the samples came from (where occlusion rays start)."""
     V, F = occ_map.surface_triangles()
     if not len(F):
         raise MissionError("the map holds no surface yet")
@@ -136,8 +136,8 @@ def map_region(occ_map: OccupancyMap, problem: Problem3D, rng: np.random.Generat
     if box is not None:  # the voxel faces lie up to a voxel off the true surface: draw from a grown box
         r = occ_map.resolution
         box = [v - r for v in box[:3]] + [v + r for v in box[3:]]
-    faces, points = np.zeros((0, 3)), np.zeros((0, 3))
-    for _ in range(4):  # top up what the true box trims
+    faces, points, normals = np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 3))
+    for _ in range(4):  # top up what the true box and the support trim
         try:
             if rg.all_surfaces:
                 f, n_face = sample_surfaces_in_box(V, F, box, rg.samples, rng)
@@ -146,20 +146,22 @@ def map_region(occ_map: OccupancyMap, problem: Problem3D, rng: np.random.Generat
                                                 box=box)
         except RegionError as e:
             raise MissionError(f"on the map, {e}") from None
-        # The samples lie on the surface the end points show (inside their voxels); occlusion rays still start
-        # at the voxel faces, which are the occluders' own geometry.
-        p = occ_map.surface_points(f, n_face)
+        # A face point beside its voxel's end points is no surface: the voxel is one a surface only grazes (a
+        # column's edge); on the true scene that pixel's ray passes the edge. The others lie on the surface the
+        # end points show (inside their voxels); occlusion rays still start at the voxel faces, which are the
+        # occluders' own geometry.
+        p, n, keep = occ_map.surface_samples(f, n_face, problem.X_WV[:3, 3])
+        f, p, n = f[keep], p[keep], n[keep]
         if rg.box is not None:  # on the estimated surface, the user's box holds again (to a quarter voxel)
             tol = 0.25 * occ_map.resolution
             keep = in_box(p, [v - tol for v in rg.box[:3]] + [v + tol for v in rg.box[3:]])
-            f, p = f[keep], p[keep]
-        faces, points = np.vstack([faces, f]), np.vstack([points, p])
+            f, p, n = f[keep], p[keep], n[keep]
+        faces, points, normals = np.vstack([faces, f]), np.vstack([points, p]), np.vstack([normals, n])
         if len(points) >= rg.samples:
             break
     if not len(points):
         raise MissionError("on the map, no surface lies inside region.box")
-    faces, points = faces[:rg.samples], points[:rg.samples]
-    normals = occ_map.surface_normals(points, problem.X_WV[:3, 3])
+    faces, points, normals = faces[:rg.samples], points[:rg.samples], normals[:rg.samples]
     if rg.density is not None:
         required = uniform_required_density(len(points), rg.density)
     else:

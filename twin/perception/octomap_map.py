@@ -4,9 +4,13 @@ Voxel keys are integers k = floor(p_W / resolution) (per axis), the voxel of key
 its centre is (k + 0.5) * resolution; this is OctoMap's own key minus 2^15. OctoMap prunes eight equal children
 into one bigger leaf; everything here that returns voxels expands such leaves back to `resolution`.
 
-Beside the tree, the map keeps the running mean of the beam end points that fell in each voxel (OctoMap keeps
-occupancy only). A true surface can lie anywhere inside its voxel, half a voxel behind the voxel's exposed face
-on average; `surface_points` moves points of the exposed faces onto the surface those means show.
+Beside the tree, the map keeps the first and second moments of the beam end points that fell in each voxel
+(OctoMap keeps occupancy only): their mean, and their covariance, whose flattest axis is the surface's normal
+there and whose spread is how much of the voxel the surface fills. A true surface can lie anywhere inside its
+voxel, half a voxel behind the voxel's exposed face on average; `surface_points` moves points of the exposed
+faces onto the plane those end points show, `surface_support` tells whether a face point lies where end points
+fell at all (a voxel a surface only grazes has exposed faces well beyond the surface), and `surface_normals`
+takes a voxel's own plane before a neighbourhood's.
 """
 from __future__ import annotations
 
@@ -21,6 +25,10 @@ from scipy.spatial import cKDTree
 _BITS = 21
 _OFFSET = 1 << (_BITS - 1)
 
+# The upper triangle of a 3 x 3 product, in the order the moments are kept (xx, xy, xz, yy, yz, zz).
+_MOMENT_I = np.array([0, 0, 0, 1, 1, 2])
+_MOMENT_J = np.array([0, 1, 2, 1, 2, 2])
+
 # The six face directions of a voxel.
 _DIRECTIONS = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], np.int64)
 
@@ -28,6 +36,17 @@ _DIRECTIONS = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1],
 NORMAL_RADIUS_VOXELS = 2.5
 _NORMAL_K = 81
 _NORMAL_MIN_NEIGHBOURS = 6
+
+# A voxel's end points show a plane when there are enough of them, spread over the voxel in two directions and
+# flat in the third: 10 points at least, second axis std >= 0.1 voxel, flattest std <= 0.3 x the second's.
+PLANE_MIN_HITS = 10
+_PLANE_MIN_SPREAD = 0.1
+_PLANE_MAX_FLATNESS = 0.3
+# A uniform spread over a width w has std w / sqrt(12): the end points reach sqrt(3) std either side of the mean.
+_SUPPORT_STDS = np.sqrt(3.0)
+# A voxel's plane is the surface of one of its exposed faces when within 72 deg of the face normal: a staircase of
+# voxels on a wall at 60 deg shows faces at 60 deg, a column's edge voxel (end points on the other face) at 90.
+_FACE_PLANE_MIN_COS = 0.3
 
 
 def pack_keys(k) -> np.ndarray:
@@ -63,11 +82,14 @@ class OccupancyMap:
         self.tree = octomap.OcTree(self.resolution)
         self._cache = {}
         self._cache_revision = -1
-        # end points per voxel: sorted packed codes, their coordinate sums (K, 3) and counts (K,)
+        # end points per voxel: sorted packed codes, their coordinate sums (K, 3), the sums of the products of
+        # their coordinates relative to the voxel's corner (K, 6: xx, xy, xz, yy, yz, zz) and counts (K,)
         self._hit_codes = np.zeros(0, np.int64)
         self._hit_sums = np.zeros((0, 3))
+        self._hit_moments = np.zeros((0, 6))
         self._hit_counts = np.zeros(0, np.int64)
         self._hit_pending: list[np.ndarray] = []  # end points not merged yet (merged when the means are read)
+        self._hit_planes = None  # per-voxel planes of the merged end points (`_planes`)
 
     # -- updates ---------------------------------------------------------------------------------------------
     def insert_cloud(self, p_WP, p_WS, *, discretize=False) -> None:
@@ -93,27 +115,62 @@ class OccupancyMap:
             return
         p_W = np.concatenate(self._hit_pending)
         self._hit_pending = []
-        codes = pack_keys(np.floor(p_W / self.resolution).astype(np.int64))
-        codes = np.concatenate([self._hit_codes, codes])
+        keys = np.floor(p_W / self.resolution).astype(np.int64)
+        local = p_W - keys * self.resolution  # small numbers: the covariance does not cancel digits away
+        products = local[:, _MOMENT_I] * local[:, _MOMENT_J]
+        codes = np.concatenate([self._hit_codes, pack_keys(keys)])
         sums = np.concatenate([self._hit_sums, p_W])
+        moments = np.concatenate([self._hit_moments, products])
         counts = np.concatenate([self._hit_counts, np.ones(len(p_W), np.int64)])
         unique, inverse = np.unique(codes, return_inverse=True)
         self._hit_sums = np.column_stack([np.bincount(inverse, sums[:, i], len(unique)) for i in range(3)])
+        self._hit_moments = np.column_stack([np.bincount(inverse, moments[:, i], len(unique)) for i in range(6)])
         self._hit_counts = np.bincount(inverse, counts, len(unique)).astype(np.int64)
         self._hit_codes = unique
+        self._hit_planes = None
 
     def hit_means(self, keys) -> tuple[np.ndarray, np.ndarray]:
         """Mean end point (N, 3) of the voxels `keys` (N, 3) and whether any end point fell in each (N,)."""
-        self._merge_hits()
-        codes = pack_keys(np.asarray(keys, np.int64).reshape(-1, 3))
-        means = np.full((len(codes), 3), np.nan)
-        if not len(self._hit_codes):
-            return means, np.zeros(len(codes), bool)
-        i = np.minimum(np.searchsorted(self._hit_codes, codes), len(self._hit_codes) - 1)
-        found = self._hit_codes[i] == codes
+        i, found = self._hit_index(keys)
+        means = np.full((len(found), 3), np.nan)
         if found.any():
             means[found] = self._hit_sums[i[found]] / self._hit_counts[i[found], None]
         return means, found
+
+    def _planes(self) -> dict:
+        """Per hit voxel (the order of `_hit_codes`): mean (K, 3), covariance (K, 3, 3), its eigenvalues (K, 3,
+        ascending) and eigenvectors (K, 3, 3, columns), and whether the end points show a plane (K,)."""
+        self._merge_hits()
+        if self._hit_planes is None:
+            n = np.maximum(self._hit_counts, 1)[:, None]
+            mean_W = self._hit_sums / n
+            corner = unpack_codes(self._hit_codes) * self.resolution
+            mean_L = mean_W - corner
+            second = self._hit_moments / n
+            cov = np.empty((len(n), 3, 3))
+            for c, (i, j) in enumerate(zip(_MOMENT_I, _MOMENT_J)):
+                cov[:, i, j] = cov[:, j, i] = second[:, c] - mean_L[:, i] * mean_L[:, j]
+            lam, vec = np.linalg.eigh(cov) if len(n) else (np.zeros((0, 3)), np.zeros((0, 3, 3)))
+            lam = np.maximum(lam, 0.0)
+            planar = ((self._hit_counts >= PLANE_MIN_HITS) & (lam[:, 1] >= (_PLANE_MIN_SPREAD * self.resolution) ** 2)
+                      & (lam[:, 0] <= _PLANE_MAX_FLATNESS ** 2 * lam[:, 1]))
+            if len(self._hit_moments) and not self._hit_moments.any():  # a hits file without moments
+                planar[:] = False
+            self._hit_planes = {"mean": mean_W, "cov": cov, "lam": lam, "vec": vec, "planar": planar}
+        return self._hit_planes
+
+    def _hit_index(self, keys) -> tuple[np.ndarray, np.ndarray]:
+        """Index into the per-voxel hit arrays of voxels `keys` (N, 3), and whether each has end points."""
+        self._merge_hits()
+        codes = pack_keys(np.asarray(keys, np.int64).reshape(-1, 3))
+        if not len(self._hit_codes):
+            return np.zeros(len(codes), np.int64), np.zeros(len(codes), bool)
+        i = np.minimum(np.searchsorted(self._hit_codes, codes), len(self._hit_codes) - 1)
+        return i, self._hit_codes[i] == codes
+
+    def _face_keys(self, p_W, n_face_W) -> np.ndarray:
+        """The occupied voxel behind each exposed-face point p_W (N, 3) of outward normal n_face_W (N, 3)."""
+        return np.floor((p_W - 0.5 * self.resolution * n_face_W) / self.resolution).astype(np.int64)
 
     # -- voxel sets ------------------------------------------------------------------------------------------
     def _voxels(self) -> dict:
@@ -212,23 +269,62 @@ class OccupancyMap:
         return self._cached("surface", make)
 
     def surface_points(self, p_W, n_face_W) -> np.ndarray:
-        """Points p_W (N, 3) on exposed voxel faces of outward normal n_face_W (N, 3, axis-aligned), moved along
-        -n_face_W onto the surface the end points show: the plane through the voxel's mean end point, normal to
+        """Points p_W (N, 3) on exposed voxel faces of outward normal n_face_W (N, 3, axis-aligned), moved onto
+        the surface the end points show, by at most one voxel: onto the plane of the voxel's end points (the
+        nearest point) where they show one within 72 deg of the face normal, else along -n_face_W onto the plane through their mean normal to
         the face, at most one voxel deep. Points whose voxel has no end points (a map read from a .bt file
         without its hits) stay on the face."""
         p = np.asarray(p_W, float).reshape(-1, 3)
         n = np.asarray(n_face_W, float).reshape(-1, 3)
-        keys = np.floor((p - 0.5 * self.resolution * n) / self.resolution).astype(np.int64)
-        means, found = self.hit_means(keys)
-        depth = np.zeros(len(p))
-        depth[found] = np.clip(np.einsum("ij,ij->i", p[found] - means[found], n[found]), 0.0, self.resolution)
-        return p - depth[:, None] * n
+        i, found = self._hit_index(self._face_keys(p, n))
+        move = np.zeros_like(p)
+        if found.any():
+            pl = self._planes()
+            f = np.flatnonzero(found)
+            offset = p[f] - pl["mean"][i[f]]
+            depth = np.clip(np.einsum("ij,ij->i", offset, n[f]), 0.0, self.resolution)
+            move[f] = depth[:, None] * n[f]
+            n_v = pl["vec"][i[f], :, 0]
+            planar = pl["planar"][i[f]] & (np.abs(np.einsum("ij,ij->i", n_v, n[f])) >= _FACE_PLANE_MIN_COS)
+            n_v = n_v[planar]
+            dist = np.clip(np.einsum("ij,ij->i", offset[planar], n_v), -self.resolution, self.resolution)
+            move[f[planar]] = dist[:, None] * n_v
+        return p - move
+
+    def surface_support(self, p_W, n_face_W, *, tolerance: float | None = None) -> np.ndarray:
+        """Whether each point p_W (N, 3) of an exposed face (outward normal n_face_W) lies within the spread of
+        its voxel's end points across the face (N,): within sqrt(3) std of their mean along both face axes, plus
+        `tolerance` (default a tenth of a voxel). A voxel a surface only grazes (a column's edge 2 cm into it)
+        is occupied and shows a full face, most of it beside the surface. Voxels with fewer than
+        PLANE_MIN_HITS end points, or without moments (an old hits file or none), give True."""
+        p = np.asarray(p_W, float).reshape(-1, 3)
+        n = np.asarray(n_face_W, float).reshape(-1, 3)
+        tol = 0.1 * self.resolution if tolerance is None else float(tolerance)
+        i, found = self._hit_index(self._face_keys(p, n))
+        out = np.ones(len(p), bool)
+        if not found.any() or not self._hit_moments.any():
+            return out
+        pl = self._planes()
+        f = np.flatnonzero(found & (self._hit_counts[i] >= PLANE_MIN_HITS))
+        if not len(f):
+            return out
+        cov = pl["cov"][i[f]]
+        offset = p[f] - pl["mean"][i[f]]
+        axis = np.argmax(np.abs(n[f]), axis=1)
+        ok = np.ones(len(f), bool)
+        for k in (1, 2):  # the two axes along the face
+            a = (axis + k) % 3
+            std = np.sqrt(np.maximum(cov[np.arange(len(f)), a, a], 0.0))
+            ok &= np.abs(offset[np.arange(len(f)), a]) <= _SUPPORT_STDS * std + tol
+        out[f] = ok
+        return out
 
     def _occupied_kdtree(self) -> cKDTree:
         return self._cached("kdtree", lambda: cKDTree(self.occupied_centers()))
 
     def surface_normals(self, p_W, toward_W, *, chunk=20000) -> np.ndarray:
-        """Unit normals (N, 3) at points p_W (N, 3) on the mapped surface, facing `toward_W` (3,).
+        """Unit normals (N, 3) at points p_W (N, 3) on the mapped surface, facing `toward_W` (3,), from the voxel
+        centres around them (`surface_samples` prefers the end points' planes).
 
         The normal is the eigenvector of the smallest eigenvalue of the covariance (PCA) of the occupied voxel
         centres within 2.5 voxels of the point. With fewer than 6 such centres, or centres along a line (second
@@ -268,6 +364,59 @@ class OccupancyMap:
             out[s:s + chunk] = _facing(n, q, toward)
         return out
 
+    def surface_samples(self, face_W, n_face_W, toward_W) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Region samples from points face_W (N, 3) on exposed voxel faces of outward normal n_face_W (N, 3),
+        seen from toward_W (3,): (p_W (N, 3) on the surface (`surface_points`), unit normals n_W (N, 3) facing
+        toward_W, supported (N,) (`surface_support`)).
+
+        The normal is the plane of the face's own voxel's end points; where the voxel shows no plane, or one
+        edge-on to the face (a column's edge voxel, whose end points lie mostly on the other face), the mean of
+        the planes of the voxels within 1.5 voxels that face the same way (within 72 deg of the face normal),
+        and the point moves along the face normal onto that mean plane; failing both, `surface_normals` of the
+        voxel centres."""
+        f = np.asarray(face_W, float).reshape(-1, 3)
+        n_face = np.asarray(n_face_W, float).reshape(-1, 3)
+        toward = np.asarray(toward_W, float).reshape(3)
+        supported = self.surface_support(f, n_face)
+        p = self.surface_points(f, n_face)
+        n = self.surface_normals(p, toward)
+        planes = self._face_planes(f, n_face)
+        if planes is None:
+            return p, n, supported
+        n_own, own = planes
+        n[own] = n_own[own]
+        rest = np.flatnonzero(~own)
+        pl = self._planes()
+        flat = np.flatnonzero(pl["planar"])
+        if len(rest) and len(flat):
+            tree = self._cached("plane_tree", lambda: cKDTree(pl["mean"][flat]))
+            normals = pl["vec"][flat, :, 0]
+            for j, near in zip(rest, tree.query_ball_point(f[rest], 1.5 * self.resolution)):
+                if not near:
+                    continue
+                m = normals[near] * np.sign(normals[near] @ n_face[j])[:, None]  # outward, as the face
+                same = m @ n_face[j] >= _FACE_PLANE_MIN_COS
+                if not same.any():
+                    continue
+                v = m[same].sum(axis=0)
+                n[j] = v / np.linalg.norm(v)
+                # and the point: along the face normal onto that plane (through those voxels' mean end points)
+                c = pl["mean"][flat[np.asarray(near)[same]]].mean(axis=0)
+                depth = (f[j] - c) @ n[j] / max(n[j] @ n_face[j], 1e-9)
+                p[j] = f[j] - np.clip(depth, 0.0, self.resolution) * n_face[j]
+        return p, _facing(n, p, toward), supported
+
+    def _face_planes(self, face_W, n_face_W):
+        """(normal (N, 3), usable (N,)) of the end points' plane in the voxel behind each face point, usable where
+        the voxel shows a plane within 72 deg of the face normal; None when the map keeps no moments."""
+        if not self._hit_moments.any():
+            return None
+        i, found = self._hit_index(self._face_keys(face_W, n_face_W))
+        pl = self._planes()
+        n_v = np.where(found[:, None], pl["vec"][i, :, 0], 0.0)
+        usable = found & pl["planar"][i] & (np.abs(np.einsum("ij,ij->i", n_v, n_face_W)) >= _FACE_PLANE_MIN_COS)
+        return n_v, usable
+
     # -- files and numbers -----------------------------------------------------------------------------------
     def write(self, path) -> Path:
         """Write the map as an OctoMap binary file (.bt, maximum-likelihood occupancy; opens in octovis).
@@ -280,7 +429,7 @@ class OccupancyMap:
             raise OSError(f"could not write OctoMap file {path}")
         self._merge_hits()
         np.savez_compressed(hits_path(path), codes=self._hit_codes, sums=self._hit_sums, counts=self._hit_counts,
-                            resolution=self.resolution)
+                            moments=self._hit_moments, resolution=self.resolution)
         return path
 
     @classmethod
@@ -300,6 +449,8 @@ class OccupancyMap:
                 if abs(float(z["resolution"]) - m.resolution) > 1e-9:
                     raise ValueError(f"{hits}: resolution {float(z['resolution'])} differs from {path}'s")
                 m._hit_codes, m._hit_sums, m._hit_counts = z["codes"], z["sums"], z["counts"]
+                # hits files of session 3 have no moments: planes and support are then not judged
+                m._hit_moments = z["moments"] if "moments" in z else np.zeros((len(m._hit_codes), 6))
         return m
 
     def stats(self) -> dict:
