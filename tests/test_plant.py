@@ -242,3 +242,21 @@ def test_live_meshcat_run_prints_where_to_connect_and_finishes(tmp_path, capsys)
     out = capsys.readouterr().out
     assert "Meshcat: http://localhost:" in out and "ssh -L " in out
     assert (tmp_path / "live" / "scene.html").stat().st_size > 10000
+
+
+def test_robot_bodies_everyone_uses_are_the_models_collision_shapes(museum):
+    from pydrake.geometry import Cylinder, Role, Sphere
+    from twin.plant.bodies import BODIES
+    twin = museum.twin
+    inspector = twin.scene_graph.model_inspector()
+    seen = {}
+    for r in twin.robots:
+        kind = r.spec.type
+        for frame in {twin.plant.GetBodyFrameIdOrThrow(twin.plant.get_body(i).index())
+                      for i in twin.plant.GetBodyIndices(twin.plant.GetModelInstanceByName(r.name))}:
+            for g in inspector.GetGeometries(frame, Role.kProximity):
+                seen.setdefault(kind, []).append(inspector.GetShape(g))
+    ground, aerial = seen["ground"], seen["aerial"]
+    assert len(ground) == 4 and all(isinstance(s, Cylinder) for s in ground)
+    assert all(s.radius() == BODIES["ground"].radius and s.length() == BODIES["ground"].height for s in ground)
+    assert len(aerial) == 4 and all(isinstance(s, Sphere) and s.radius() == BODIES["aerial"].radius for s in aerial)

@@ -45,7 +45,8 @@ from .placement.region3d import RegionError, in_box, sample_seen_surface, sample
 from .placement.result import PlacedSensor, score_layout
 from .placement.species import RobotCamera
 from .placement.visibility import EmbreeVisibility, ray_scene
-from .plant.diagram import ROBOT_RADIUS, pose_robots
+from .plant.bodies import ROBOT_RADIUS
+from .plant.diagram import pose_robots
 
 import logging  # noqa: E402
 

@@ -23,6 +23,7 @@ from .placement.region3d import RegionError, region3d
 from .placement.result import PlacedSensor, PlacementResult, score_layout
 from .placement.species import RobotCamera
 from .placement.visibility import DepthImageVisibility, EmbreeVisibility, ray_scene
+from .plant.bodies import ROBOT_RADIUS
 from .plant.clearance import ClearanceChecker
 from .plant.diagram import Twin, build_twin, render_cameras
 from .plant.geometry import environment_triangles
@@ -180,14 +181,12 @@ class KeepApart:
     def push(self, type_a, q_a, type_b, q_b) -> np.ndarray:
         """q_a moved away from q_b (horizontally, or in 3D for two aerial robots) until the bodies are `need`
         apart, 1 mm to spare; its other parameters (height of a ground robot, yaw) unchanged."""
-        from .motion.deconflict import CYLINDER_RADIUS, SPHERE_RADIUS
         q = np.asarray(q_a, float).copy()
-        radius = {"ground": CYLINDER_RADIUS, "aerial": SPHERE_RADIUS}
         dims = 3 if type_a.kind == type_b.kind == "aerial" else 2
         d = q[:dims] - np.asarray(q_b, float)[:dims]
         norm = float(np.linalg.norm(d))
         u = d / norm if norm > 1e-9 else np.eye(dims)[0]
-        gap = radius[type_a.kind] + radius[type_b.kind] + self.need(type_a.kind, type_b.kind) + 1e-3
+        gap = ROBOT_RADIUS[type_a.kind] + ROBOT_RADIUS[type_b.kind] + self.need(type_a.kind, type_b.kind) + 1e-3
         q[:dims] = np.asarray(q_b, float)[:dims] + u * max(gap, norm)
         return q
 

@@ -11,10 +11,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..plant.bodies import BODIES
 from .trajectory import Trajectory
 
-CYLINDER_RADIUS, CYLINDER_HEIGHT = 0.20, 0.5  # ground robot, m
-SPHERE_RADIUS = 0.30  # aerial robot, m
+CYLINDER_RADIUS, CYLINDER_HEIGHT = BODIES["ground"].radius, BODIES["ground"].height  # ground robot, m
+SPHERE_RADIUS = BODIES["aerial"].radius  # aerial robot, m
 
 
 def _positions(kind: str, Q) -> np.ndarray:

@@ -29,11 +29,13 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components, dijkstra
 from scipy.spatial import cKDTree
 
+from ..plant.bodies import BODIES
+
 _log = logging.getLogger(__name__)
 KINDS = ("ground", "aerial")
 DIM = {"ground": 2, "aerial": 3}  # planned position (x, y) or (x, y, z); yaw is free: both shapes are round
-GROUND_RADIUS, GROUND_HEIGHT = 0.20, 0.5  # models/robots/ground_robot.sdf base_collision, m
-AERIAL_RADIUS = 0.30  # models/robots/aerial_robot.sdf body_collision, m
+GROUND_RADIUS, GROUND_HEIGHT = BODIES["ground"].radius, BODIES["ground"].height  # m
+AERIAL_RADIUS = BODIES["aerial"].radius  # m
 
 
 # --- voxels -> boxes -------------------------------------------------------------------------------------------

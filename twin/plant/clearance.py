@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .diagram import ROBOT_RADIUS, Twin, pose_robots, robot_frame_ids
+from .bodies import ROBOT_RADIUS
+from .diagram import Twin, pose_robots, robot_frame_ids
 
 GROUND_BODY_TOP = 0.5  # m, the top of the ground robot's collision cylinder
 FLOOR_TOLERANCE = 0.05  # m: a floor may stand this far above z = 0 (scanned scenes) and is not an obstacle

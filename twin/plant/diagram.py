@@ -22,14 +22,12 @@ from pydrake.systems.sensors import CameraInfo, RgbdSensor
 from ..placement.camera import Camera
 from ..scenario import camera_from_spec
 from ..typed_yaml import ConfigError
-
-MODELS_DIR = Path(__file__).resolve().parents[2] / "models"
+from .bodies import MODELS_DIR, ROBOT_RADIUS
 RENDERER = "twin_vtk"
 # Drake's camera frame C (+z forward, +x right, +y down) in a robot body frame B (+x forward, +z up).
 R_BC_LEVEL = RotationMatrix(np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]]))
 ROBOT_MODELS = {"ground": "package://twin_models/robots/ground_robot.sdf",
                 "aerial": "package://twin_models/robots/aerial_robot.sdf"}
-ROBOT_RADIUS = {"ground": 0.20, "aerial": 0.30}  # the collision cylinder / sphere of the models, m
 
 
 def render_cameras(camera: Camera, *, max_width: int | None = None) -> tuple[ColorRenderCamera, DepthRenderCamera]:
