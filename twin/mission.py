@@ -193,8 +193,8 @@ class Mission:
             if q is None:
                 raise MissionError(f"robot {r.name} has no start pose: an unknown-map run needs fleet[].starts")
             self.robots.append(FleetRobot(r.name, r.type, r.spec, r, np.asarray(q, float)))
-        self._home = {r.name: r.q.copy() for r in self.robots}
-        self._by_name = {r.name: r for r in self.robots}  # the starts: free, and apart from each other
+        self._home = {r.name: r.q.copy() for r in self.robots}  # the starts: free, and apart from each other
+        self._by_name = {r.name: r for r in self.robots}
         names = {r.name for r in self.robots}
         for name, _ in self.failures:
             if name not in names:
@@ -279,7 +279,7 @@ class Mission:
     def _check_collisions(self) -> None:
         """Against the true geometry: each robot's body with the environment, and every pair of robots."""
         touching = set()
-        by_name = {r.name: r for r in self.robots}
+        by_name = self._by_name
         for r in self.robots:
             if not self.problem.checker.free(r.kind, r.q, need=ROBOT_RADIUS[r.kind]):  # bodies, true geometry
                 touching.add((r.name,))
@@ -399,7 +399,7 @@ class Mission:
         a path that crosses where another robot of `goals` will stand for good, or a `standing` robot (one at
         its goal already) stands, is planned around those places when it can be. Returns ({name: traj},
         failed)."""
-        by_name = {r.name: r for r in self.robots}
+        by_name = self._by_name
         trajs, failed = {}, []
         ends = {n: self._standing_at(n, g) for n, g in goals.items()}  # the robots where they will end
         for name, goal in goals.items():
@@ -440,7 +440,7 @@ class Mission:
         """A path for robot `name`, which no start delay could fit in, around where the other robots of `goals`
         end (`around="ends"`) or start (`"starts"`), and the `standing` ones; a denser roadmap than a first plan
         (the gaps between standing robots are narrow). None if there is none."""
-        by_name = {r.name: r for r in self.robots}
+        by_name = self._by_name
         r = by_name[name]
         if around == "ends":
             others = [self._standing_at(n, g) for n, g in goals.items() if n != name]
@@ -453,7 +453,7 @@ class Mission:
         Captures every capture period, replans a robot whose path the new map blocks, injects faults. Robots
         that could not be scheduled with the others then go one at a time (`one_by_one`), each around the
         others where they stand: slower, but a tight formation that must reshuffle gets there."""
-        by_name = {r.name: r for r in self.robots}
+        by_name = self._by_name
         there = {n for n, g in goals.items() if np.allclose(by_name[n].q, g, atol=1e-3)}
         static = tuple(r for r in self.robots if r.name not in goals)  # parked robots are obstacles
         # robots at their goals already stay: paths keep off them where they can (exactly: the schedule)
@@ -612,7 +612,7 @@ class Mission:
     def _layout_after_move(self, goals: dict, unreachable: list) -> dict:
         """The robots that hold a layout pose after a move: those that reached their goals, and those of the
         previous layout that could not leave it (they still stand there and see)."""
-        by_name = {r.name: r for r in self.robots}
+        by_name = self._by_name
         layout = {}
         for name, s in goals.items():
             r = by_name[name]
@@ -669,7 +669,7 @@ class Mission:
     def _inject_faults(self, trajs: dict) -> None:
         while self.failures and self.failures[0][1] <= self.t:
             name, t_fail = self.failures.pop(0)
-            r = next(r for r in self.robots if r.name == name)
+            r = self._by_name[name]
             if r.alive:
                 r.alive = False
                 trajs.pop(name, None)  # it stops where it is and its sensor goes dark
@@ -785,7 +785,7 @@ class Mission:
         placed = []
         names = [r.name for r in self.robots if r.alive] if everyone else self.layout
         for name in sorted(names):
-            r = next(r for r in self.robots if r.name == name)
+            r = self._by_name[name]
             t = self._type_of(r)
             placed.append((name, PlacedSensor(t, r.q.copy())))
         return score_layout(evaluator, [s for _, s in placed]), placed
@@ -887,7 +887,7 @@ class Mission:
             moves.update(self._out_of_the_way(moves))
             unreachable = [n for n in self.move(moves) if n in goals]
             for name in unreachable:
-                r = next(r for r in self.robots if r.name == name)
+                r = self._by_name[name]
                 self.events.append({"t": round(self.t, 2), "event": "unreachable", "robot": name,
                                     "goal": [round(float(v), 3) for v in goals[name].params]})
                 if name not in self.no_path:

@@ -284,11 +284,9 @@ class OccupancyMap:
             offset = p[f] - pl["mean"][i[f]]
             depth = np.clip(np.einsum("ij,ij->i", offset, n[f]), 0.0, self.resolution)
             move[f] = depth[:, None] * n[f]
-            n_v = pl["vec"][i[f], :, 0]
-            planar = pl["planar"][i[f]] & (np.abs(np.einsum("ij,ij->i", n_v, n[f])) >= _FACE_PLANE_MIN_COS)
-            n_v = n_v[planar]
-            dist = np.clip(np.einsum("ij,ij->i", offset[planar], n_v), -self.resolution, self.resolution)
-            move[f[planar]] = dist[:, None] * n_v
+            n_v, usable = self._face_planes(i[f], found[f], n[f])
+            dist = np.clip(np.einsum("ij,ij->i", offset[usable], n_v[usable]), -self.resolution, self.resolution)
+            move[f[usable]] = dist[:, None] * n_v[usable]
         return p - move
 
     def surface_support(self, p_W, n_face_W, *, tolerance: float | None = None) -> np.ndarray:
@@ -379,11 +377,10 @@ class OccupancyMap:
         toward = np.asarray(toward_W, float).reshape(3)
         supported = self.surface_support(f, n_face)
         p = self.surface_points(f, n_face)
-        n = self.surface_normals(p, toward)
-        planes = self._face_planes(f, n_face)
-        if planes is None:
-            return p, n, supported
-        n_own, own = planes
+        if not self._hit_moments.any():  # no planes kept (an old hits file, or none)
+            return p, self.surface_normals(p, toward), supported
+        n = np.zeros_like(p)
+        n_own, own = self._face_planes(*self._hit_index(self._face_keys(f, n_face)), n_face)
         n[own] = n_own[own]
         rest = np.flatnonzero(~own)
         pl = self._planes()
@@ -404,14 +401,15 @@ class OccupancyMap:
                 c = pl["mean"][flat[np.asarray(near)[same]]].mean(axis=0)
                 depth = (f[j] - c) @ n[j] / max(n[j] @ n_face[j], 1e-9)
                 p[j] = f[j] - np.clip(depth, 0.0, self.resolution) * n_face[j]
+        left = np.flatnonzero(~n.any(axis=1))  # no plane of its own nor of its neighbours: the voxel centres'
+        if len(left):
+            n[left] = self.surface_normals(p[left], toward)
         return p, _facing(n, p, toward), supported
 
-    def _face_planes(self, face_W, n_face_W):
-        """(normal (N, 3), usable (N,)) of the end points' plane in the voxel behind each face point, usable where
-        the voxel shows a plane within 72 deg of the face normal; None when the map keeps no moments."""
-        if not self._hit_moments.any():
-            return None
-        i, found = self._hit_index(self._face_keys(face_W, n_face_W))
+    def _face_planes(self, i, found, n_face_W):
+        """(normal (N, 3), usable (N,)) of the end points' plane of hit voxels `i` (`_hit_index`, with `found`)
+        behind face points of outward normal n_face_W (N, 3): usable where the voxel shows a plane within 72 deg
+        of the face normal (not a column's edge voxel, whose end points lie mostly on the other face)."""
         pl = self._planes()
         n_v = np.where(found[:, None], pl["vec"][i, :, 0], 0.0)
         usable = found & pl["planar"][i] & (np.abs(np.einsum("ij,ij->i", n_v, n_face_W)) >= _FACE_PLANE_MIN_COS)
