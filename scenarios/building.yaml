@@ -48,6 +48,9 @@ optimiser:
   algorithm: cc
   n: 1
   species_init: aimed
+  # two runs of Alg. 1 side by side, the better one wins: one run often settles in a local optimum here (known
+  # map, seeds 0-9: 0.186 alone, 0.157 with two; BUILD_NOTES.md, "Session 5")
+  populations: 2
   patience: 100
   target_npde: 0.01
 mission:

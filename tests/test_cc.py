@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from twin.placement.camera import Camera
-from twin.placement.cc import CCConfig, CooperativeCMA, StopCriteria
+from twin.placement.cc import CCConfig, CooperativeCMA, IslandCC, StopCriteria, make_cc
 from twin.placement.cost import NPDEEvaluator, Region
 from twin.placement.species import DownwardCamera2D
 
@@ -125,3 +125,50 @@ def test_a_candidate_too_close_is_pushed_away_not_dropped():
     plain = CooperativeCMA(ev, [t], CCConfig(), seed=0, apart=lambda *args: KeepXYApart()(*args))
     plain.begin()
     assert plain._pushed_apart(t, np.array([2.2, 2.0, 1.5, 0.3])) is None  # no push: no repair
+
+
+def _without_wall_time(result):
+    return json.dumps({k: v for k, v in result.to_json().items() if k != "wall_time_s"})
+
+
+def test_islands_island_zero_is_alg1_itself_and_the_result_is_the_best_island():
+    ev = NPDEEvaluator(patches_region(PATCHES + [(2.0, 2.0)]))
+    cfg = CCConfig(stop=StopCriteria(patience=30))
+    alone = CooperativeCMA(ev, [sensor_type()], cfg, seed=3).run()
+    islands = IslandCC(ev, [sensor_type()], cfg, populations=3, seed=3)
+    result = islands.run()
+    # island 0 runs exactly the single run of the same seed, step for step, and stops where it stops
+    assert _without_wall_time(islands.islands[0].result()) == _without_wall_time(alone)
+    assert len({c.seed for c in islands.islands}) == 3
+    # every island stopped on its own rule, and the whole is the best of them
+    assert all(c.stop_reason == "no-improvement" for c in islands.islands)
+    assert result.npde == min(c.best_npde for c in islands.islands) <= alone.npde
+    assert result.evaluations == sum(c.evaluations for c in islands.islands)
+    assert result.iterations == max(c.iteration for c in islands.islands)
+    assert isinstance(make_cc(ev, [sensor_type()], cfg, populations=1), CooperativeCMA)
+
+
+def test_islands_share_one_evaluation_budget_and_stop_at_the_target():
+    ev = NPDEEvaluator(patches_region(PATCHES))
+    r = IslandCC(ev, [sensor_type()], CCConfig(stop=StopCriteria(max_evaluations=900)), populations=2,
+                 seed=0).run()
+    assert r.stop_reason == "budget" and 900 <= r.evaluations < 900 + 2 * 8 * 5
+    r = IslandCC(ev, [sensor_type()], CCConfig(stop=StopCriteria(target_npde=0.5)), populations=2, seed=0).run()
+    assert r.stop_reason == "target" and r.npde <= 0.5
+
+
+def test_islands_route_removals_and_forget_the_leaders_incumbent():
+    ev = NPDEEvaluator(patches_region(PATCHES))
+    cc = IslandCC(ev, [sensor_type()], CCConfig(stop=StopCriteria(patience=1000)), populations=2, seed=1)
+    cc.begin()
+    for _ in range(60):
+        cc.step()
+    other = next(c for c in cc.islands if c is not cc.leader)
+    sp = other.population[0]
+    n_leader, n_other = len(cc.leader.population), len(other.population)
+    cc.remove_species(sp)  # a species of the trailing island goes from that island only
+    assert sp not in other.population and len(other.population) == n_other - 1
+    assert len(cc.leader.population) == n_leader
+    leader, best = cc.leader, cc.best_npde
+    cc.forget_incumbent()  # the fleet went to the leader's layout and it cannot be had
+    assert leader.best_layout == [] and cc.leader is not leader and cc.best_npde >= best

@@ -214,6 +214,11 @@ def test_table3_experiment_writes_cc_and_glob_rows(tmp_path):
     assert 0.0 <= limit["limit_npde"] <= 1.0
     # one aerial robot sees far more of the painting than a ground robot whose Kinect is level at 0.45 m
     assert limit["single_robot_coverage"]["aerial"] > 2 * limit["single_robot_coverage"]["ground"]
+    # the bound over real footprints has CC's own layout among its candidates (same seed, same samples), so it
+    # cannot be above CC's NPDE; its LP relaxation is weaker still
+    bound = limit["no_overlap_bound"]
+    assert bound["lp_bound_npde"] <= bound["bound_npde"] + 1e-9 <= rows["cc"]["npde_mean"] + 1e-9
+    assert bound["candidates"] >= 2 * 1000 and bound["layout_npde"] >= bound["bound_npde"] - 1e-9
 
 
 def test_all_surfaces_option_samples_every_face_of_the_column_not_only_the_seen_ones():

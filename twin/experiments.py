@@ -231,10 +231,12 @@ def run_job3d(job: Job3D) -> dict:
 
 def experiment_table3d(scenario: str, *, repeats: int, out: Path, seed: int = 0, glob_repeats: int | None = None,
                        unknown_repeats: int = 0, executor: Executor | None = None, quiet: bool = False,
-                       overrides: str = "") -> dict:
+                       overrides: str = "", bound_candidates: int = 1000) -> dict:
     """Tables II / III: CC and Glob (n = the whole fleet) on the known geometry (pre-loaded column) and, with
     `unknown_repeats`, CC in the closed loop from an unknown environment, with a Wilcoxon rank-sum test of the
-    two CC columns (scipy), as the paper reports."""
+    two CC columns (scipy), as the paper reports. The physical limit is reported twice: the no-overlap limit of
+    the best single-robot footprints (`fleet_limit`) and the bound over `bound_candidates` real footprints per
+    robot type (`fleet_bound`, with the CC runs' poses among the candidates)."""
     executor = executor or LocalExecutor()
     name = load_scenario(scenario).name
     jobs = [Job3D(scenario, "cc", seed + r, overrides) for r in range(repeats)]
@@ -270,9 +272,12 @@ def experiment_table3d(scenario: str, *, repeats: int, out: Path, seed: int = 0,
         test = ranksums(a, b)
         wilcoxon = {"statistic": float(test.statistic), "p_value": float(test.pvalue),
                     "significant_at_0.05": bool(test.pvalue < 0.05)}
-    from .pipeline3d import build_problem3d, fleet_limit
+    from .pipeline3d import build_problem3d, fleet_bound, fleet_limit, layout_from_record
     problem = build_problem3d(load_scenario(scenario, override_text=overrides or None), seed=seed)
     limit = fleet_limit(problem, seed=seed)
+    cc_layouts = [layout_from_record(problem, records[k]) for k in by_algo["cc"]["runs"]] if "cc" in by_algo else []
+    bound = fleet_bound(problem, candidates=bound_candidates, seed=seed, layouts=cc_layouts)
+    limit["no_overlap_bound"] = bound
     table = {"scenario": name, "map": "known (pre-loaded); unknown: closed loop", "rows": rows,
              "physical_limit": limit, "wilcoxon_unknown_vs_preloaded": wilcoxon}
     write_json(out / f"{name}_table.json", table)
@@ -281,6 +286,12 @@ def experiment_table3d(scenario: str, *, repeats: int, out: Path, seed: int = 0,
              f"Physical limit (no overlap of the best single-robot footprints): NPDE {limit['limit_npde']:.4f}; "
              "best single-robot coverage " + ", ".join(f"{k} {v:.3f}" for k, v in
                                                        limit["single_robot_coverage"].items()), "",
+             f"No-overlap bound over real footprints ({bound['candidates']} candidate poses: the known-map CC "
+             f"layouts' and aimed ones; robots apart): NPDE >= {bound['bound_npde']:.4f} (LP relaxation "
+             f"{bound['lp_bound_npde']:.4f}); the best layout of those candidates: {bound['layout_npde']:.4f}"
+             f"{'' if bound['layout_apart'] else ' (robots not all apart)'}"
+             + (f"; CC's mean is {by_algo['cc']['npde_mean'] / bound['bound_npde']:.2f}x the bound"
+                if "cc" in by_algo and bound["bound_npde"] > 0 else "") + ".", "",
              "| algorithm | runs | NPDE mean (std) | paper | robots used | aerial only |", "|---|---|---|---|---|---|"]
     for r in rows:
         p = r.get("paper")

@@ -39,7 +39,7 @@ from .perception.quality import map_quality
 from .pipeline import cc_config
 from .pipeline3d import KeepApart, Problem3D, robot_start
 from .placement.camera import pixel_density
-from .placement.cc import CooperativeCMA, StopCriteria
+from .placement.cc import CooperativeCMA, IslandCC, StopCriteria, make_cc
 from .placement.cost import Combination, NPDEEvaluator, Region, uniform_required_density
 from .placement.region3d import RegionError, in_box, sample_seen_surface, sample_surfaces_in_box
 from .placement.result import PlacedSensor, score_layout
@@ -217,7 +217,7 @@ class Mission:
         self._world = None
         self._worlds: dict = {}
         self._mp: MapProblem | None = None
-        self.cc: CooperativeCMA | None = None
+        self.cc: CooperativeCMA | IslandCC | None = None
         self.types = self._map_types()
         # goals far enough apart for one robot to be planned with the other standing there (the planning world
         # has standing robots' exact shapes; 1 cm to spare)
@@ -685,8 +685,7 @@ class Mission:
                 t.max_count = alive
                 if self.cc is not None:
                     self.cc.remove_species_of(t, alive)
-                    if sum(s.sensor_type is t for s in self.cc.best_layout) > alive:
-                        self.cc.forget_incumbent()
+                    self.cc.forget_incumbent_beyond(t, alive)
 
     def _advance_idle(self, seconds: float) -> None:
         """Time passes with nobody moving (turning on the spot is collision-free: the bodies are round)."""
@@ -751,8 +750,8 @@ class Mission:
             o = self.scenario.optimiser
             cfg = dataclasses.replace(cc_config(self.scenario), stop=StopCriteria(
                 patience=o.patience, target_npde=o.target_npde, max_evaluations=o.max_evaluations))
-            self.cc = CooperativeCMA(mp.evaluator, self.types, cfg, seed=int(np.random.default_rng(
-                [self.seed, 6]).integers(2 ** 31)), apart=self._apart_rule)
+            self.cc = make_cc(mp.evaluator, self.types, cfg, populations=o.populations, seed=int(
+                np.random.default_rng([self.seed, 6]).integers(2 ** 31)), apart=self._apart_rule)
             self.cc.begin()
             self._cc_revision = mp.revision
         elif self._cc_revision != mp.revision:

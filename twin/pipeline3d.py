@@ -16,7 +16,7 @@ from scipy.optimize import linear_sum_assignment
 
 from .pipeline import cc_config, layout_entries, params_from_entry, stop_criteria, write_json
 from .placement.camera import Camera, as_matrix
-from .placement.cc import CooperativeCMA
+from .placement.cc import CooperativeCMA, make_cc
 from .placement.cost import Combination, NPDEEvaluator, Region
 from .placement.glob import run_glob
 from .placement.region3d import RegionError, region3d
@@ -194,8 +194,8 @@ class KeepApart:
 def run_placement3d(problem: Problem3D, *, algorithm: str, seed: int, on_iteration=None) -> PlacementResult:
     s = problem.scenario
     if algorithm == "cc":
-        return CooperativeCMA(problem.evaluator, problem.types, cc_config(s), seed=seed,
-                              on_iteration=on_iteration, apart=KeepApart(s)).run()
+        return make_cc(problem.evaluator, problem.types, cc_config(s), populations=s.optimiser.populations,
+                       seed=seed, on_iteration=on_iteration, apart=KeepApart(s)).run()
     if algorithm == "glob":  # the whole fleet at once, fixed n
         fleet = [t for t in problem.types for _ in range(t.max_count)]
         return run_glob(problem.evaluator, fleet, seed=seed, sigma0=s.optimiser.sigma0, stop=stop_criteria(s))
@@ -327,3 +327,66 @@ def fleet_limit(problem: Problem3D, *, seed: int = 0, restarts: int = 3) -> dict
         best[t.name] = max(covers)
     total = sum(best[t.name] * t.max_count for t in problem.types)
     return {"single_robot_coverage": best, "limit_npde": max(0.0, 1.0 - total)}
+
+
+def layout_from_record(problem: Problem3D, record: dict) -> list[PlacedSensor]:
+    """The sensors of a result.json record (`sensor_type` and `params` of each) as PlacedSensors."""
+    by_name = {t.name: t for t in problem.types}
+    return [PlacedSensor(by_name[s["sensor_type"]], np.array(list(s["params"].values()), float))
+            for s in record["sensors"]]
+
+
+def fleet_bound(problem: Problem3D, *, candidates: int = 1000, seed: int = 0, layouts=(), integer: bool = True,
+                time_limit: float = 120.0) -> dict:
+    """Sec. VI-B's physical limit over the fleet's real footprints: the lower bound on NPDE of
+    `placement.bounds.no_overlap_bound` over `candidates` poses per robot type. Four in five are aimed at a
+    random sample by the type's `aim` (as CC's new species are), one in five drawn over the type's free poses;
+    the poses of `layouts` (lists of PlacedSensor, e.g. CC's results) join them, so the bound is below each of
+    those layouts' NPDE on this region. Robots keep apart: two ground robots (two aerial ones) within one ball
+    of half their keep-apart distance cannot both be there (`ball_groups`). Other close pairs are not excluded,
+    so the bound only gets lower. It bounds layouts made of these candidates, not every pose: the richer the
+    candidates, the closer it is to the true limit.
+
+    Returns `bound_npde`, `layout_npde` (eq. 9 with f_c = max for the programme's chosen candidates),
+    `layout_apart` (whether those keep apart), `lp_bound_npde` (the relaxation, for comparison), `optimal`,
+    and the candidates' counts."""
+    from scipy import sparse
+    from .placement.bounds import ball_groups, no_overlap_bound, sample_scores
+    from .placement.cost import Sensor
+    rng = np.random.default_rng([seed, 11])
+    region, ev = problem.region, problem.evaluator
+    rows, type_of, poses = [], [], []
+    for ti, t in enumerate(problem.types):
+        mine = [np.asarray(s.params, float) for layout in layouts for s in layout if s.sensor_type.name == t.name]
+        while len(mine) < candidates:
+            if rng.random() < 0.2:
+                q = t.sample_initial(rng)
+            else:
+                j = int(rng.integers(region.size))
+                q = t.aim(region.points_W[j], region.normals_W[j], float(region.required[j]), rng)
+            if q is not None:
+                mine.append(q)
+        for q in mine:
+            rows.append(sparse.csr_matrix(sample_scores(region.required, ev.density(Sensor(t.camera, t.X_WC(q))))))
+            type_of.append(ti)
+            poses.append((t, q))
+    type_of = np.array(type_of)
+    apart = KeepApart(problem.scenario)
+    groups = []
+    for kind, dims in (("ground", 2), ("aerial", 3)):
+        idx = np.array([k for k, (t, _) in enumerate(poses) if t.kind == kind], int)
+        if len(idx) > 1:
+            distance = 2 * ROBOT_RADIUS[kind] + apart.need(kind, kind)
+            groups += [idx[g] for g in ball_groups(np.array([poses[k][1][:dims] for k in idx]), distance)]
+    A = sparse.vstack(rows)
+    counts = np.array([t.max_count for t in problem.types])
+    lp = no_overlap_bound(A, type_of, counts, region.weights, groups=groups, integer=False)
+    out = no_overlap_bound(A, type_of, counts, region.weights, groups=groups, integer=integer,
+                           time_limit=time_limit) if integer else lp
+    chosen = [poses[k] for k in np.flatnonzero(out["x"] > 0.5)]
+    layout = [PlacedSensor(t, q) for t, q in chosen]
+    return {"bound_npde": out["bound"], "lp_bound_npde": lp["bound"], "optimal": out["optimal"],
+            "layout_npde": score_layout(ev, layout) if layout else 1.0,
+            "layout_apart": all(apart(a, qa, b, qb) for i, (a, qa) in enumerate(chosen) for b, qb in chosen[i + 1:]),
+            "layout": [(t.name, [round(float(v), 4) for v in q]) for t, q in chosen],
+            "candidates": len(poses), "keep_apart_groups": len(groups)}

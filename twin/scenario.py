@@ -68,6 +68,7 @@ class OptimiserSpec:
     contribution_factor: float = 0.25  # T_c = factor / n
     npde_tolerance: float = 0.0  # NPDE that counts as covered; below it fewer sensors win (0 = paper)
     species_init: str = "random"  # new species: "random" (paper) or "aimed" at the worst-covered samples
+    populations: int = 1  # cc: independent runs of Alg. 1 stepped together, the best one wins (1 = paper)
     patience: int = 50  # stop when the best has not improved over this many iterations
     max_evaluations: int | None = None  # stop after this many candidate evaluations
     target_npde: float | None = None  # stop when the best NPDE reaches this
@@ -146,6 +147,7 @@ def validate(s: Scenario, *, file) -> None:
     need(o.floor in ("std", "variance"), "optimiser.floor", f"must be 'std' or 'variance', got {o.floor!r}")
     need(o.species_init in ("random", "aimed"), "optimiser.species_init", "must be 'random' or 'aimed'")
     need(o.offspring >= 1, "optimiser.offspring", "must be >= 1")
+    need(o.populations >= 1, "optimiser.populations", "must be >= 1")
     need(o.patience >= 1, "optimiser.patience", "must be >= 1")
     need(o.combination in ("max", "pnorm"), "optimiser.combination", f"must be 'max' or 'pnorm', got {o.combination!r}")
     need(o.p >= 1, "optimiser.p", "must be >= 1")

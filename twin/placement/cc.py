@@ -6,6 +6,7 @@ cached (`CachedNetwork`), so one candidate costs one sensor's density.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass
@@ -342,10 +343,20 @@ class CooperativeCMA:
         self.best_npde, self.best_layout = math.inf, []
         self._best_key = (math.inf, math.inf, math.inf)
 
+    def forget_incumbent_beyond(self, sensor_type: SensorType, alive: int) -> None:
+        """Forget the incumbent if it needs more sensors of a type than `alive` (robots of it failed)."""
+        if sum(s.sensor_type is sensor_type for s in self.best_layout) > alive:
+            self.forget_incumbent()
+
     def remove_species(self, sp: Species) -> None:
         """Drop one species (its representative proved unreachable); stagnation may add a new one later."""
         self._remove_species(sp)
         self.events.append((self.iteration, "remove", len(self.population), self.network_npde()))
+
+    @property
+    def incumbent_key(self) -> tuple[float, int, float]:
+        """The incumbent's place in the order of layouts (`_incumbent_key`); (inf, inf, inf) without one."""
+        return self._best_key
 
     def _incumbent_key(self, npde_value: float) -> tuple[float, int, float]:
         """Order of layouts: NPDE clipped at the tolerance, then fewer sensors, then NPDE."""
@@ -360,3 +371,126 @@ class CooperativeCMA:
 
     def _snapshot(self, contrib: dict[int, float]) -> list[PlacedSensor]:
         return [PlacedSensor(sp.type, sp.representative.copy(), contrib[sp.key]) for sp in self.population]
+
+
+class IslandCC:
+    """Beyond the paper: `populations` independent runs of Alg. 1 (islands) over the same evaluator, stepped
+    together; the result is the best island's incumbent. One run of Alg. 1 can settle in a local optimum (on the
+    building, 25 known-map runs end anywhere in 0.12-0.28); the best of K such runs rarely does. In the closed
+    loop the fleet goes to the leading island's representatives, so the map is refined where the best layout
+    stands.
+
+    The interface is CooperativeCMA's (`begin`, `step`, `run`, `population`, `best_layout`, ...), so the closed
+    loop and the known-map pipeline take either. Island 0 uses `seed` itself, so one island is exactly Alg. 1.
+    Each island stops on its own rules (patience, target); a stopped island keeps its incumbent. The whole stops
+    when every island has stopped, one reached the target, or the islands together spent `max_evaluations`.
+    """
+
+    def __init__(self, evaluator: NPDEEvaluator, sensor_types: Sequence[SensorType], config: CCConfig = CCConfig(),
+                 *, populations: int = 2, seed: int = 0,
+                 on_iteration: Callable[["IslandCC"], None] | None = None, apart=None):
+        if populations < 1:
+            raise ValueError("populations must be at least 1")
+        own = dataclasses.replace(config, stop=dataclasses.replace(config.stop, max_evaluations=None))
+        seeds = [seed] + [int(np.random.default_rng([seed, k]).integers(2 ** 31)) for k in range(1, populations)]
+        self.islands = [CooperativeCMA(evaluator, sensor_types, own, seed=s, apart=apart) for s in seeds]
+        self.config, self.seed, self.on_iteration = config, seed, on_iteration
+        self.iteration, self.history, self.stop_reason = 0, [], ""
+        self._stopped = [False] * populations
+
+    @property
+    def leader(self) -> CooperativeCMA:
+        """The island with the best incumbent (ties: the lower index)."""
+        return min(self.islands, key=lambda c: c.incumbent_key)
+
+    @property
+    def population(self):
+        return self.leader.population
+
+    @property
+    def best_layout(self):
+        return self.leader.best_layout
+
+    @property
+    def best_npde(self) -> float:
+        return self.leader.best_npde
+
+    @property
+    def evaluations(self) -> int:
+        return sum(c.evaluations for c in self.islands)
+
+    @property
+    def events(self):
+        return self.leader.events
+
+    @property
+    def evaluator(self):
+        return self.islands[0].evaluator
+
+    def network_npde(self) -> float:
+        return self.leader.network_npde()
+
+    def contributions(self) -> dict[int, float]:
+        return self.leader.contributions()
+
+    def begin(self) -> None:
+        self._t0 = time.perf_counter()
+        for c in self.islands:
+            c.begin()
+
+    def step(self) -> bool:
+        for k, c in enumerate(self.islands):
+            if not self._stopped[k]:
+                self._stopped[k] = c.step()
+        self.iteration += 1
+        self.history.append([self.evaluations, min(self.best_npde, 1.0)])
+        if self.on_iteration is not None:
+            self.on_iteration(self)
+        reasons = [c.stop_reason for c in self.islands]
+        budget = self.config.stop.max_evaluations
+        if "target" in reasons:
+            self.stop_reason = "target"
+        elif all(self._stopped):
+            self.stop_reason = self.leader.stop_reason
+        elif budget is not None and self.evaluations >= budget:
+            self.stop_reason = "budget"
+        return bool(self.stop_reason)
+
+    def run(self) -> PlacementResult:
+        self.begin()
+        while not self.step():
+            pass
+        return self.result()
+
+    def result(self) -> PlacementResult:
+        return PlacementResult(algorithm="cc", npde=self.best_npde, sensors=self.best_layout,
+                               evaluations=self.evaluations, iterations=self.iteration,
+                               wall_time_s=time.perf_counter() - self._t0, seed=self.seed, history=self.history,
+                               stop_reason=self.stop_reason, events=self.events)
+
+    def change_evaluator(self, evaluator: NPDEEvaluator) -> None:
+        for c in self.islands:
+            c.change_evaluator(evaluator)
+
+    def remove_species(self, sp: Species) -> None:
+        next(c for c in self.islands if sp in c.population).remove_species(sp)
+
+    def remove_species_of(self, sensor_type: SensorType, keep: int) -> list[Species]:
+        return [sp for c in self.islands for sp in c.remove_species_of(sensor_type, keep)]
+
+    def forget_incumbent(self) -> None:
+        """The leader's incumbent (the layout the fleet went to) cannot be had."""
+        self.leader.forget_incumbent()
+
+    def forget_incumbent_beyond(self, sensor_type: SensorType, alive: int) -> None:
+        for c in self.islands:
+            c.forget_incumbent_beyond(sensor_type, alive)
+
+
+def make_cc(evaluator: NPDEEvaluator, sensor_types: Sequence[SensorType], config: CCConfig = CCConfig(), *,
+            populations: int = 1, seed: int = 0, on_iteration=None, apart=None):
+    """Alg. 1 itself for one population, IslandCC for more."""
+    if populations == 1:
+        return CooperativeCMA(evaluator, sensor_types, config, seed=seed, on_iteration=on_iteration, apart=apart)
+    return IslandCC(evaluator, sensor_types, config, populations=populations, seed=seed,
+                    on_iteration=on_iteration, apart=apart)

@@ -1,0 +1,71 @@
+"""The no-overlap bound (placement/bounds.py) on programmes whose optimum is known, and its validity."""
+import itertools
+
+import numpy as np
+import pytest
+
+from twin.placement.bounds import ball_groups, no_overlap_bound, sample_scores
+from twin.placement.cost import bounded_error, combine_max, npde
+
+
+def halves(m=100):
+    a = np.zeros((2, m))
+    a[0, : m // 2] = 1.0
+    a[1, m // 2:] = 1.0
+    return a
+
+
+def test_sample_scores_are_one_minus_the_bounded_error():
+    required = np.array([2.0, 2.0, 2.0, 0.0])
+    density = np.array([0.0, 1.0, 3.0, 5.0])
+    assert sample_scores(required, density) == pytest.approx([0.0, 0.5, 1.0, 0.0])
+    assert 1 - sample_scores(required[:3], density[:3]) == pytest.approx(bounded_error(required[:3], density[:3]))
+
+
+@pytest.mark.parametrize("integer", [True, False])
+def test_two_disjoint_footprints_cover_half_each(integer):
+    one = no_overlap_bound(halves(), [0, 0], [1], integer=integer)
+    assert one["bound"] == pytest.approx(0.5) and one["value"] == pytest.approx(0.5)
+    two = no_overlap_bound(halves(), [0, 0], [2], integer=integer)
+    assert two["bound"] == pytest.approx(0.0, abs=1e-9) and two["optimal"]
+
+
+def test_a_group_lets_only_one_of_two_close_candidates_hold_a_robot():
+    r = no_overlap_bound(halves(), [0, 0], [2], groups=[np.array([0, 1])])
+    assert r["bound"] == pytest.approx(0.5) and r["x"].sum() == pytest.approx(1.0)
+
+
+def test_overlaps_add_up_so_the_bound_is_below_the_max_combination():
+    a = np.full((2, 10), 0.5)  # two half-density footprints on the same samples
+    r = no_overlap_bound(a, [0, 0], [2])
+    assert r["bound"] == pytest.approx(0.0, abs=1e-9)  # the bound adds them ...
+    assert npde(1 - combine_max(a)) == pytest.approx(0.5)  # ... eq. (8) does not: 0.5 <= the true NPDE
+
+
+def test_the_integer_bound_is_the_best_layout_of_the_summed_scores_and_below_every_layout():
+    rng = np.random.default_rng(3)
+    a = np.where(rng.random((7, 40)) < 0.3, rng.uniform(0.2, 1.0, (7, 40)), 0.0)
+    type_of, counts = np.array([0, 0, 0, 0, 1, 1, 1]), np.array([2, 1])
+    groups = [np.array([0, 1])]
+    r = no_overlap_bound(a, type_of, counts, groups=groups)
+    lp = no_overlap_bound(a, type_of, counts, groups=groups, integer=False)
+    layouts = [c for n in range(1, 4) for c in itertools.combinations(range(7), n)
+               if all(np.sum(type_of[list(c)] == t) <= counts[t] for t in range(2)) and not {0, 1} <= set(c)]
+    summed = min(1 - np.minimum(1, a[list(c)].sum(axis=0)).mean() for c in layouts)
+    maxed = min(npde(1 - combine_max(a[list(c)])) for c in layouts)
+    assert r["bound"] == pytest.approx(summed, abs=2e-3)  # HiGHS stops at a relative gap of 1e-3
+    assert lp["bound"] <= r["bound"] + 1e-9 <= maxed + 1e-9
+
+
+def test_ball_groups_join_close_pairs_and_never_far_ones():
+    rng = np.random.default_rng(0)
+    p = rng.uniform(0, 3, (200, 2))
+    groups = ball_groups(p, 0.5)
+    together = set()
+    for g in groups:
+        together |= {(int(i), int(j)) for i in g for j in g if i < j}
+    d = np.linalg.norm(p[:, None] - p[None], axis=-1)
+    i, j = np.triu_indices(len(p), 1)
+    assert all(d[a, b] < 0.5 for a, b in together)  # a group never holds two robots that could both stand
+    close = [(a, b) for a, b in zip(i, j) if d[a, b] < (1 - 0.125 * np.sqrt(2)) * 0.5]
+    assert close and all((a, b) in together for a, b in close)

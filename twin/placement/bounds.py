@@ -1,0 +1,89 @@
+"""Lower bounds on the NPDE a fleet can reach: the "physical limit" of Sec. VI-B, over real footprints.
+
+Eq. (7)-(9) give a sample i the score 1 - f_e = min(1, f_c(S, i) / d(s_v, i)), and f_c = max (eq. 8) or a p-norm
+(p >= 1) is never more than the sum of the sensors' densities. So for any layout drawn from a set of candidate
+poses, 1 - NPDE <= the optimum of the programme
+
+    max  Σ_i w_i z_i / Σ_i w_i
+    s.t. z_i <= Σ_k a_ki x_k,   0 <= z_i <= 1         (a sample counts once; overlapping footprints add up)
+         Σ_{k of type t} x_k <= n_t                   (the fleet's size per type)
+         Σ_{k in g} x_k <= 1 for every group g       (candidates too close for two robots)
+         x_k in {0, 1} (or [0, 1]: the LP relaxation, a weaker bound)
+
+with a_ki = min(1, d(s_k, i) / d(s_v, i)) the score candidate k alone gives sample i. A layout's binary x is
+feasible, so the optimum (or, stopped early, the solver's dual bound) bounds its NPDE from below: the NPDE the
+fleet would reach if its real footprints (occlusion and all) did not overlap. It is a bound for layouts made of
+the candidates; `pipeline3d.fleet_bound` chooses them.
+"""
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.optimize import Bounds, LinearConstraint, milp
+
+
+def sample_scores(required: np.ndarray, density: np.ndarray) -> np.ndarray:
+    """a_ki = 1 - f_e of eq. (7) for one sensor alone: min(1, d / d_req); samples that ask for nothing score 0."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        a = np.where(required > 0, density / required, 0.0)
+    return np.clip(a, 0.0, 1.0)
+
+
+def ball_groups(p: np.ndarray, distance: float, step: float = 0.125) -> list[np.ndarray]:
+    """Groups of candidates that cannot both hold a robot when robots' centres must stay `distance` apart: those
+    within distance/2 of one node of a grid of spacing step x distance over the candidates' box (any two points
+    of such a ball are closer than `distance`). A pair closer than (1 - step √d) x distance always shares a ball.
+    p (K, d) -> index arrays of >= 2 candidates, each group at most once."""
+    from scipy.spatial import cKDTree
+    p = np.asarray(p, float)
+    h = step * distance
+    lo, hi = p.min(axis=0) - h, p.max(axis=0) + h
+    axes = [np.arange(a, b + h, h) for a, b in zip(lo, hi)]
+    nodes = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, p.shape[1])
+    tree = cKDTree(p)
+    seen, groups = set(), []
+    for g in tree.query_ball_point(nodes, 0.5 * distance * (1 - 1e-9)):
+        if len(g) > 1:
+            key = tuple(sorted(g))
+            if key not in seen:
+                seen.add(key)
+                groups.append(np.array(key))
+    return groups  # groups inside others are redundant rows; HiGHS' presolve drops them
+
+
+def no_overlap_bound(scores, type_of: np.ndarray, counts: np.ndarray, weights: np.ndarray | None = None, *,
+                     groups=(), integer: bool = True, time_limit: float = 120.0) -> dict:
+    """The programme above: `scores` (K, m) (dense or sparse) a_ki of K candidates, `type_of` (K,) each candidate's
+    type index, `counts` (T,) robots per type; `groups` (index arrays) hold at most one robot each, so robots
+    keep apart. `integer`: x binary (HiGHS branch and bound, stopped after `time_limit` s), else the LP.
+
+    Returns `bound` (a lower bound on the NPDE of every layout of candidates: the LP optimum or the MILP's dual
+    bound), `value` (the NPDE of the programme's solution with overlaps counted as additive), `x` (K,) and
+    `optimal` (the solver proved it)."""
+    A = sp.csr_matrix(scores)
+    K, m = A.shape
+    w = np.ones(m) if weights is None else np.asarray(weights, float)
+    w = w / w.sum()
+    type_of = np.asarray(type_of, int)
+    counts = np.asarray(counts, float)
+    # variables [x (K), z (m)]; rows: z_i - Σ_k a_ki x_k <= 0, Σ_{k in t} x_k <= n_t, Σ_{k in group} x_k <= 1
+    rows = [sp.hstack([-A.T, sp.identity(m)])]
+    limits = [np.zeros(m), counts]
+    rows.append(sp.hstack([sp.csr_matrix((np.ones(K), (type_of, np.arange(K))), shape=(len(counts), K)),
+                           sp.csr_matrix((len(counts), m))]))
+    if len(groups):
+        r = np.concatenate([np.full(len(g), j) for j, g in enumerate(groups)])
+        c = np.concatenate(groups)
+        rows.append(sp.hstack([sp.csr_matrix((np.ones(len(c)), (r, c)), shape=(len(groups), K)),
+                               sp.csr_matrix((len(groups), m))]))
+        limits.append(np.ones(len(groups)))
+    res = milp(np.concatenate([np.zeros(K), -w]),
+               constraints=LinearConstraint(sp.vstack(rows).tocsc(), -np.inf, np.concatenate(limits)),
+               integrality=np.concatenate([np.full(K, 1 if integer else 0), np.zeros(m)]), bounds=Bounds(0.0, 1.0),
+               options={"time_limit": time_limit, "mip_rel_gap": 1e-3})
+    if res.x is None:
+        raise RuntimeError(f"the no-overlap bound's programme found no solution: {res.message}")
+    dual = getattr(res, "mip_dual_bound", None) if integer else None
+    best = res.fun if dual is None or not np.isfinite(dual) else dual
+    return {"bound": float(max(0.0, 1.0 + best)), "value": float(max(0.0, 1.0 + res.fun)), "x": res.x[:K],
+            "optimal": res.status == 0}
