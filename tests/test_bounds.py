@@ -69,3 +69,19 @@ def test_ball_groups_join_close_pairs_and_never_far_ones():
     assert all(d[a, b] < 0.5 for a, b in together)  # a group never holds two robots that could both stand
     close = [(a, b) for a, b in zip(i, j) if d[a, b] < (1 - 0.125 * np.sqrt(2)) * 0.5]
     assert close and all((a, b) in together for a, b in close)
+
+
+def test_keep_apart_groups_hold_robots_too_close_to_stand_together_and_nothing_else():
+    from pathlib import Path
+    from types import SimpleNamespace
+    from twin.pipeline3d import KeepApart
+    from twin.scenario import load_scenario
+    rule = KeepApart(load_scenario(Path(__file__).parents[1] / "scenarios/building.yaml"))
+    ground, aerial = SimpleNamespace(kind="ground"), SimpleNamespace(kind="aerial")
+    poses = [(ground, np.array([0.0, 0.0, 0.0])), (ground, np.array([0.1, 0.0, 1.0])),
+             (ground, np.array([2.0, 0.0, 0.0])), (aerial, np.array([0.0, 0.0, 1.0, 0.0])),
+             (aerial, np.array([0.0, 0.05, 1.05, 2.0])), (aerial, np.array([0.0, 0.0, 2.5, 0.0]))]
+    pairs = {tuple(sorted((int(a), int(b)))) for g in rule.conflict_groups(poses) for a in g for b in g if a != b}
+    assert pairs == {(0, 1), (3, 4)}
+    for a, b in pairs:  # every grouped pair breaks the rule itself
+        assert not rule.kinds_apart(poses[a][0].kind, poses[a][1], poses[b][0].kind, poses[b][1])

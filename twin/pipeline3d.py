@@ -178,6 +178,19 @@ class KeepApart:
         from .motion.deconflict import robot_distance
         return robot_distance(kind_a, q_a, kind_b, q_b) >= self.need(kind_a, kind_b)
 
+    def conflict_groups(self, poses) -> list[np.ndarray]:
+        """Index groups of (type, params) poses of which at most one can hold a robot, for the no-overlap
+        programme (`placement.bounds.ball_groups`): ground robots among themselves, aerial ones among themselves
+        (a ground and an aerial robot meet only where a drone flies low; those pairs are left out)."""
+        from .placement.bounds import ball_groups
+        groups = []
+        for kind, dims in (("ground", 2), ("aerial", 3)):
+            idx = np.array([k for k, (t, _) in enumerate(poses) if t.kind == kind], int)
+            if len(idx) > 1:
+                distance = 2 * ROBOT_RADIUS[kind] + self.need(kind, kind)
+                groups += [idx[g] for g in ball_groups(np.array([poses[k][1][:dims] for k in idx]), distance)]
+        return groups
+
     def push(self, type_a, q_a, type_b, q_b) -> np.ndarray:
         """q_a moved away from q_b (horizontally, or in 3D for two aerial robots) until the bodies are `need`
         apart, 1 mm to spare; its other parameters (height of a ground robot, yaw) unchanged."""
@@ -339,46 +352,23 @@ def layout_from_record(problem: Problem3D, record: dict) -> list[PlacedSensor]:
 def fleet_bound(problem: Problem3D, *, candidates: int = 1000, seed: int = 0, layouts=(), integer: bool = True,
                 time_limit: float = 120.0) -> dict:
     """Sec. VI-B's physical limit over the fleet's real footprints: the lower bound on NPDE of
-    `placement.bounds.no_overlap_bound` over `candidates` poses per robot type. Four in five are aimed at a
-    random sample by the type's `aim` (as CC's new species are), one in five drawn over the type's free poses;
-    the poses of `layouts` (lists of PlacedSensor, e.g. CC's results) join them, so the bound is below each of
-    those layouts' NPDE on this region. Robots keep apart: two ground robots (two aerial ones) within one ball
-    of half their keep-apart distance cannot both be there (`ball_groups`). Other close pairs are not excluded,
-    so the bound only gets lower. It bounds layouts made of these candidates, not every pose: the richer the
-    candidates, the closer it is to the true limit.
+    `placement.bounds.no_overlap_bound` over `candidates` poses per robot type (`candidate_poses`); the poses of
+    `layouts` (lists of PlacedSensor, e.g. CC's results) join them, so the bound is below each of those
+    layouts' NPDE on this region. Robots keep apart (`KeepApart.conflict_groups`); close pairs the groups miss
+    are allowed, so the bound only gets lower. It bounds layouts made of these candidates, not every pose: the
+    richer the candidates, the closer it is to the true limit.
 
     Returns `bound_npde`, `layout_npde` (eq. 9 with f_c = max for the programme's chosen candidates),
     `layout_apart` (whether those keep apart), `lp_bound_npde` (the relaxation, for comparison), `optimal`,
     and the candidates' counts."""
-    from scipy import sparse
-    from .placement.bounds import ball_groups, no_overlap_bound, sample_scores
-    from .placement.cost import Sensor
-    rng = np.random.default_rng([seed, 11])
+    from .placement.bounds import candidate_poses, candidate_scores, no_overlap_bound
     region, ev = problem.region, problem.evaluator
-    rows, type_of, poses = [], [], []
-    for ti, t in enumerate(problem.types):
-        mine = [np.asarray(s.params, float) for layout in layouts for s in layout if s.sensor_type.name == t.name]
-        while len(mine) < candidates:
-            if rng.random() < 0.2:
-                q = t.sample_initial(rng)
-            else:
-                j = int(rng.integers(region.size))
-                q = t.aim(region.points_W[j], region.normals_W[j], float(region.required[j]), rng)
-            if q is not None:
-                mine.append(q)
-        for q in mine:
-            rows.append(sparse.csr_matrix(sample_scores(region.required, ev.density(Sensor(t.camera, t.X_WC(q))))))
-            type_of.append(ti)
-            poses.append((t, q))
-    type_of = np.array(type_of)
+    pool = [(s.sensor_type, s.params) for layout in layouts for s in layout]
+    poses = candidate_poses(problem.types, region, np.random.default_rng([seed, 11]), candidates, pool)
+    A = candidate_scores(ev, poses)
+    type_of = np.array([problem.types.index(t) for t, _ in poses])
     apart = KeepApart(problem.scenario)
-    groups = []
-    for kind, dims in (("ground", 2), ("aerial", 3)):
-        idx = np.array([k for k, (t, _) in enumerate(poses) if t.kind == kind], int)
-        if len(idx) > 1:
-            distance = 2 * ROBOT_RADIUS[kind] + apart.need(kind, kind)
-            groups += [idx[g] for g in ball_groups(np.array([poses[k][1][:dims] for k in idx]), distance)]
-    A = sparse.vstack(rows)
+    groups = apart.conflict_groups(poses)
     counts = np.array([t.max_count for t in problem.types])
     lp = no_overlap_bound(A, type_of, counts, region.weights, groups=groups, integer=False)
     out = no_overlap_bound(A, type_of, counts, region.weights, groups=groups, integer=integer,

@@ -22,6 +22,33 @@ import scipy.sparse as sp
 from scipy.optimize import Bounds, LinearConstraint, milp
 
 
+def candidate_poses(types, region, rng: np.random.Generator, per_type: int, pool=()) -> list[tuple[object, np.ndarray]]:
+    """Candidates for the programme: the `pool` poses ((type, params) pairs, e.g. CC's species), then `per_type`
+    poses per type, four in five aimed at a random sample by the type's `aim` (as CC's aimed species start), one
+    in five drawn over its free poses."""
+    out = [(t, np.asarray(q, float)) for t, q in pool]
+    for t in types:
+        drawn = 0
+        while drawn < per_type:
+            if rng.random() < 0.2:
+                q = t.sample_initial(rng)
+            else:
+                j = int(rng.integers(region.size))
+                q = t.aim(region.points_W[j], region.normals_W[j], float(region.required[j]), rng)
+            if q is not None:
+                out.append((t, q))
+                drawn += 1
+    return out
+
+
+def candidate_scores(evaluator, poses) -> sp.csr_matrix:
+    """a_ki (K, m) of every candidate pose on the evaluator's region (eq. 2 with visibility, then eq. 7)."""
+    from .cost import Sensor
+    required = evaluator.region.required
+    return sp.vstack([sp.csr_matrix(sample_scores(required, evaluator.density(Sensor(t.camera, t.X_WC(q)))))
+                      for t, q in poses]).tocsr()
+
+
 def sample_scores(required: np.ndarray, density: np.ndarray) -> np.ndarray:
     """a_ki = 1 - f_e of eq. (7) for one sensor alone: min(1, d / d_req); samples that ask for nothing score 0."""
     with np.errstate(divide="ignore", invalid="ignore"):
