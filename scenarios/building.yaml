@@ -48,9 +48,11 @@ optimiser:
   algorithm: cc
   n: 1
   species_init: aimed
-  # two runs of Alg. 1 side by side, the better one wins: one run often settles in a local optimum here (known
-  # map, seeds 0-9: 0.186 alone, 0.157 with two; BUILD_NOTES.md, "Session 5")
+  # two runs of Alg. 1 side by side, and every 100 iterations the best fleet of both runs' poses (an integer
+  # programme) restarts the worse one: one run often settles in a local optimum here (BUILD_NOTES.md,
+  # "Session 5")
   populations: 2
+  recombine_every: 100
   patience: 100
   target_npde: 0.01
 mission:

@@ -7,6 +7,7 @@ import pytest
 from twin.placement.camera import Camera
 from twin.placement.cc import CCConfig, CooperativeCMA, IslandCC, StopCriteria, make_cc
 from twin.placement.cost import NPDEEvaluator, Region
+from twin.placement.result import PlacedSensor, score_layout
 from twin.placement.species import DownwardCamera2D
 
 CAM = Camera(0.010, (10e-6, 10e-6), (40.0, 70.0))
@@ -172,3 +173,59 @@ def test_islands_route_removals_and_forget_the_leaders_incumbent():
     leader, best = cc.leader, cc.best_npde
     cc.forget_incumbent()  # the fleet went to the leader's layout and it cannot be had
     assert leader.best_layout == [] and cc.leader is not leader and cc.best_npde >= best
+
+
+def test_the_contribution_constraint_drops_a_sensor_that_adds_nothing():
+    from twin.placement.recombine import satisfy_contribution_constraint
+    ev = NPDEEvaluator(patches_region(PATCHES))
+    t = sensor_type()
+    over = [PlacedSensor(t, np.array([cx, cy, 1.5, 0.0])) for cx, cy in PATCHES]
+    twin_of_first = PlacedSensor(t, np.array([0.05, 0.0, 1.5, 0.0]))  # sees what the first one sees
+    kept = satisfy_contribution_constraint(ev, over + [twin_of_first])
+    assert len(kept) == 3 and score_layout(ev, kept) < 0.005
+    assert all(s.contribution >= 0.25 / 3 for s in kept)
+
+
+def test_recombination_joins_the_good_poses_of_two_runs_and_keeps_them_apart():
+    from twin.placement.recombine import recombined_layout
+    ev = NPDEEvaluator(patches_region(PATCHES))
+    t = sensor_type(max_count=3)
+    good = [np.array([cx, cy, 1.5, 0.0]) for cx, cy in PATCHES]
+    bad = [np.array([2.0, 2.0, 0.5, 0.0]), np.array([4.0, 2.0, 0.5, 0.0])]
+    # one run found patches 0 and 1, the other patch 2; both hold a pose that sees nothing
+    pool = [(t, good[0]), (t, good[1]), (t, bad[0]), (t, good[2]), (t, bad[1]), (t, good[0] + [0.3, 0, 0, 0])]
+    layout, spent = recombined_layout(ev, [t], pool, rng=np.random.default_rng(0), per_type=20,
+                                      apart=KeepXYApart())
+    assert spent == len(pool) + 20
+    assert len(layout) == 3 and score_layout(ev, layout) < 0.005
+    qs = [s.params for s in layout]
+    assert all(KeepXYApart()(None, a, None, b) for i, a in enumerate(qs) for b in qs[i + 1:])
+
+
+def test_islands_recombine_by_replacing_the_worst_island_only_with_a_better_fleet():
+    ev = NPDEEvaluator(patches_region(PATCHES + [(2.0, 2.0)]))
+    cc = IslandCC(ev, [sensor_type()], CCConfig(stop=StopCriteria(patience=1000)), populations=2, seed=0)
+    cc.begin()
+    for _ in range(25):
+        cc.step()
+    worst = max(cc.islands, key=lambda c: c.incumbent_key)
+    kept = next(c for c in cc.islands if c is not worst)
+    before = worst.best_npde
+    assert before > 0.4  # 25 iterations in, both islands still miss a patch or two
+    assert cc.recombine()
+    assert worst not in cc.islands and kept in cc.islands
+    it, what, n, f = cc.events[-1]
+    assert (it, what) == (25, "recombine") and f < 0.05 < before  # the joined fleet sees all four patches
+    for _ in range(200):
+        cc.step()
+    assert max(c.best_npde for c in cc.islands) == 0.0
+    islands = list(cc.islands)
+    assert not cc.recombine() and cc.islands == islands  # nothing beats a covered region: no island replaced
+
+
+def test_periodic_recombination_runs_to_the_stop_rule():
+    ev = NPDEEvaluator(patches_region(PATCHES + [(2.0, 2.0)]))
+    r = IslandCC(ev, [sensor_type()], CCConfig(stop=StopCriteria(patience=40)), populations=2, seed=0,
+                 recombine_every=20).run()
+    assert r.npde < 0.01 and r.stop_reason == "no-improvement"
+    assert [e[0] for e in r.to_json()["events"] if e[1] == "recombine"][0] == 20

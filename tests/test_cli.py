@@ -49,6 +49,9 @@ BAD = {
                             "sensors.camera.pixel_size: must be > 0"),
     "negative density": (with_(["region", "density"], -5.0), "region.density: must be >= 0"),
     "unknown algorithm": (with_(["optimiser", "algorithm"], "sgd"), "optimiser.algorithm: must be one of"),
+    "no population": (with_(["optimiser", "populations"], 0), "optimiser.populations: must be >= 1"),
+    "negative recombination period": (with_(["optimiser", "recombine_every"], -5),
+                                      "optimiser.recombine_every: must be >= 0"),
 }
 
 

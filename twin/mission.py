@@ -750,7 +750,8 @@ class Mission:
             o = self.scenario.optimiser
             cfg = dataclasses.replace(cc_config(self.scenario), stop=StopCriteria(
                 patience=o.patience, target_npde=o.target_npde, max_evaluations=o.max_evaluations))
-            self.cc = make_cc(mp.evaluator, self.types, cfg, populations=o.populations, seed=int(
+            self.cc = make_cc(mp.evaluator, self.types, cfg, populations=o.populations,
+                              recombine_every=o.recombine_every, seed=int(
                 np.random.default_rng([self.seed, 6]).integers(2 ** 31)), apart=self._apart_rule)
             self.cc.begin()
             self._cc_revision = mp.revision

@@ -84,7 +84,7 @@ def run_algorithm(problem: Problem2D, *, algorithm: str, seed: int, n: int | Non
     if algorithm == "cc":
         cfg = replace(cc_config(s), n_initial=n)
         return make_cc(problem.evaluator, [problem.sensor_type], cfg, populations=s.optimiser.populations,
-                       seed=seed, on_iteration=on_iteration).run()
+                       recombine_every=s.optimiser.recombine_every, seed=seed, on_iteration=on_iteration).run()
     if algorithm == "glob":
         return run_glob(problem.evaluator, [problem.sensor_type] * n, seed=seed, sigma0=s.optimiser.sigma0,
                         stop=stop)

@@ -207,8 +207,10 @@ class KeepApart:
 def run_placement3d(problem: Problem3D, *, algorithm: str, seed: int, on_iteration=None) -> PlacementResult:
     s = problem.scenario
     if algorithm == "cc":
-        return make_cc(problem.evaluator, problem.types, cc_config(s), populations=s.optimiser.populations,
-                       seed=seed, on_iteration=on_iteration, apart=KeepApart(s)).run()
+        o = s.optimiser
+        return make_cc(problem.evaluator, problem.types, cc_config(s), populations=o.populations,
+                       recombine_every=o.recombine_every, seed=seed, on_iteration=on_iteration,
+                       apart=KeepApart(s)).run()
     if algorithm == "glob":  # the whole fleet at once, fixed n
         fleet = [t for t in problem.types for _ in range(t.max_count)]
         return run_glob(problem.evaluator, fleet, seed=seed, sigma0=s.optimiser.sigma0, stop=stop_criteria(s))

@@ -69,6 +69,7 @@ class OptimiserSpec:
     npde_tolerance: float = 0.0  # NPDE that counts as covered; below it fewer sensors win (0 = paper)
     species_init: str = "random"  # new species: "random" (paper) or "aimed" at the worst-covered samples
     populations: int = 1  # cc: independent runs of Alg. 1 stepped together, the best one wins (1 = paper)
+    recombine_every: int = 0  # cc: every this many iterations the best fleet of all runs' poses restarts the worst
     patience: int = 50  # stop when the best has not improved over this many iterations
     max_evaluations: int | None = None  # stop after this many candidate evaluations
     target_npde: float | None = None  # stop when the best NPDE reaches this
@@ -148,6 +149,7 @@ def validate(s: Scenario, *, file) -> None:
     need(o.species_init in ("random", "aimed"), "optimiser.species_init", "must be 'random' or 'aimed'")
     need(o.offspring >= 1, "optimiser.offspring", "must be >= 1")
     need(o.populations >= 1, "optimiser.populations", "must be >= 1")
+    need(o.recombine_every >= 0, "optimiser.recombine_every", "must be >= 0 (0 = never)")
     need(o.patience >= 1, "optimiser.patience", "must be >= 1")
     need(o.combination in ("max", "pnorm"), "optimiser.combination", f"must be 'max' or 'pnorm', got {o.combination!r}")
     need(o.p >= 1, "optimiser.p", "must be >= 1")

@@ -388,15 +388,25 @@ class IslandCC:
 
     def __init__(self, evaluator: NPDEEvaluator, sensor_types: Sequence[SensorType], config: CCConfig = CCConfig(),
                  *, populations: int = 2, seed: int = 0,
-                 on_iteration: Callable[["IslandCC"], None] | None = None, apart=None):
+                 on_iteration: Callable[["IslandCC"], None] | None = None, apart=None,
+                 recombine_every: int = 0, recombinations_at_stop: int = 1):
         if populations < 1:
             raise ValueError("populations must be at least 1")
-        own = dataclasses.replace(config, stop=dataclasses.replace(config.stop, max_evaluations=None))
+        self._own = dataclasses.replace(config, stop=dataclasses.replace(config.stop, max_evaluations=None))
         seeds = [seed] + [int(np.random.default_rng([seed, k]).integers(2 ** 31)) for k in range(1, populations)]
-        self.islands = [CooperativeCMA(evaluator, sensor_types, own, seed=s, apart=apart) for s in seeds]
+        self.types, self.apart = list(sensor_types), apart
+        self.islands = [CooperativeCMA(evaluator, sensor_types, self._own, seed=s, apart=apart) for s in seeds]
         self.config, self.seed, self.on_iteration = config, seed, on_iteration
         self.iteration, self.history, self.stop_reason = 0, [], ""
         self._stopped = [False] * populations
+        # Recombination (`placement.recombine`): every `recombine_every` iterations (0 = never), and up to
+        # `recombinations_at_stop` times when every island has stopped, the worst island is replaced by a fresh
+        # run of Alg. 1 started from the best fleet of all islands' poses, if that fleet is better than it.
+        self.recombine_every, self._at_stop_left = recombine_every, recombinations_at_stop if recombine_every else 0
+        self._archive: list[tuple[SensorType, np.ndarray]] = []  # poses of incumbents since replaced
+        self._spent = 0  # density evaluations of the recombinations
+        self._events: list[tuple[int, str, int, float]] = []
+        self._rng = np.random.default_rng([seed, 7])
 
     @property
     def leader(self) -> CooperativeCMA:
@@ -417,11 +427,12 @@ class IslandCC:
 
     @property
     def evaluations(self) -> int:
-        return sum(c.evaluations for c in self.islands)
+        return sum(c.evaluations for c in self.islands) + self._spent
 
     @property
     def events(self):
-        return self.leader.events
+        """The leader's events, and every recombination as (iteration, "recombine", sensors, its NPDE)."""
+        return sorted(self.leader.events + self._events, key=lambda e: e[0])
 
     @property
     def evaluator(self):
@@ -443,18 +454,53 @@ class IslandCC:
             if not self._stopped[k]:
                 self._stopped[k] = c.step()
         self.iteration += 1
+        reasons = [c.stop_reason for c in self.islands]
+        budget = self.config.stop.max_evaluations
+        over = budget is not None and self.evaluations >= budget
+        if "target" not in reasons and not over:
+            if self.recombine_every and self.iteration % self.recombine_every == 0:
+                self.recombine()
+            elif all(self._stopped) and self._at_stop_left > 0:
+                self._at_stop_left -= 1
+                self.recombine()
         self.history.append([self.evaluations, min(self.best_npde, 1.0)])
         if self.on_iteration is not None:
             self.on_iteration(self)
-        reasons = [c.stop_reason for c in self.islands]
-        budget = self.config.stop.max_evaluations
         if "target" in reasons:
             self.stop_reason = "target"
         elif all(self._stopped):
             self.stop_reason = self.leader.stop_reason
-        elif budget is not None and self.evaluations >= budget:
+        elif over:
             self.stop_reason = "budget"
         return bool(self.stop_reason)
+
+    def recombine(self) -> bool:
+        """Replace the worst island by Alg. 1 started from the best fleet of every island's poses
+        (`recombine.recombined_layout`), if that fleet is better than the worst island's incumbent; True if so."""
+        from .recombine import recombined_layout
+        pool = list(self._archive)
+        for c in self.islands:
+            pool += [(sp.type, sp.representative.copy()) for sp in c.population]
+            pool += [(p.sensor_type, p.params.copy()) for p in c.best_layout]
+        evaluator = self.evaluator
+        layout, spent = recombined_layout(evaluator, self.types, pool, rng=self._rng, apart=self.apart,
+                                          contribution_factor=self.config.contribution_factor)
+        self._spent += spent
+        if not layout:
+            return False
+        f = score_layout(evaluator, layout)
+        k = max(range(len(self.islands)), key=lambda i: self.islands[i].incumbent_key)
+        worst = self.islands[k]
+        if f >= worst.best_npde - 1e-12:
+            return False
+        self._archive += [(p.sensor_type, p.params.copy()) for p in worst.best_layout]
+        fresh = CooperativeCMA(evaluator, self.types, self._own,
+                               seed=int(self._rng.integers(2 ** 31)), apart=self.apart,
+                               initial_params=[(p.sensor_type, p.params) for p in layout])
+        fresh.begin()
+        self.islands[k], self._stopped[k] = fresh, False
+        self._events.append((self.iteration, "recombine", len(layout), f))
+        return True
 
     def run(self) -> PlacementResult:
         self.begin()
@@ -488,9 +534,9 @@ class IslandCC:
 
 
 def make_cc(evaluator: NPDEEvaluator, sensor_types: Sequence[SensorType], config: CCConfig = CCConfig(), *,
-            populations: int = 1, seed: int = 0, on_iteration=None, apart=None):
-    """Alg. 1 itself for one population, IslandCC for more."""
-    if populations == 1:
+            populations: int = 1, recombine_every: int = 0, seed: int = 0, on_iteration=None, apart=None):
+    """Alg. 1 itself for one population without recombination, IslandCC otherwise."""
+    if populations == 1 and not recombine_every:
         return CooperativeCMA(evaluator, sensor_types, config, seed=seed, on_iteration=on_iteration, apart=apart)
     return IslandCC(evaluator, sensor_types, config, populations=populations, seed=seed,
-                    on_iteration=on_iteration, apart=apart)
+                    on_iteration=on_iteration, apart=apart, recombine_every=recombine_every)
