@@ -83,7 +83,24 @@ class Species:
         return self.type.from_unit(self.es.x)
 
 
-class CooperativeCMA:
+class _Run:
+    """`run` and `result`, shared by Alg. 1 and its islands (both have begin, step and the fields used here)."""
+
+    def run(self) -> PlacementResult:
+        """Until a stop rule fires (Alg. 1 line 3)."""
+        self.begin()
+        while not self.step():
+            pass
+        return self.result()
+
+    def result(self) -> PlacementResult:
+        return PlacementResult(algorithm="cc", npde=self.best_npde, sensors=self.best_layout,
+                               evaluations=self.evaluations, iterations=self.iteration,
+                               wall_time_s=time.perf_counter() - self._t0, seed=self.seed, history=self.history,
+                               stop_reason=self.stop_reason, events=self.events)
+
+
+class CooperativeCMA(_Run):
     """Alg. 1. `sensor_types` may be heterogeneous; each type's `max_count` caps how many species it has."""
 
     def __init__(self, evaluator: NPDEEvaluator, sensor_types: Sequence[SensorType], config: CCConfig = CCConfig(),
@@ -205,14 +222,6 @@ class CooperativeCMA:
         return now >= (1.0 - self.config.stagnation_improvement) * then  # >=: a zero NPDE stagnates too
 
     # --- Alg. 1 ----------------------------------------------------------------------------------------------
-    def run(self) -> PlacementResult:
-        """Alg. 1 until a stop rule fires."""
-        self.begin()
-        stopped = False
-        while not stopped:
-            stopped = self.step()
-        return self.result()
-
     def begin(self) -> None:
         """Lines 1-2: n random species; each one's random individual is its representative."""
         self._t0 = time.perf_counter()
@@ -304,12 +313,6 @@ class CooperativeCMA:
             self._last_change = self.iteration
         return False
 
-    def result(self) -> PlacementResult:
-        return PlacementResult(algorithm="cc", npde=self.best_npde, sensors=self.best_layout,
-                               evaluations=self.evaluations, iterations=self.iteration,
-                               wall_time_s=time.perf_counter() - self._t0, seed=self.seed, history=self.history,
-                               stop_reason=self.stop_reason, events=self.events)
-
     def change_evaluator(self, evaluator: NPDEEvaluator) -> None:
         """Beyond the paper's pseudo-code, for its closed loop (Sec. VI-B): the environment model changed, so the
         species go on (their CMA-ES states are kept) against new samples and occluders. The representatives
@@ -373,7 +376,7 @@ class CooperativeCMA:
         return [PlacedSensor(sp.type, sp.representative.copy(), contrib[sp.key]) for sp in self.population]
 
 
-class IslandCC:
+class IslandCC(_Run):
     """Beyond the paper: `populations` independent runs of Alg. 1 (islands) over the same evaluator, stepped
     together; the result is the best island's incumbent. One run of Alg. 1 can settle in a local optimum (on the
     building, 25 known-map runs end anywhere in 0.12-0.28); the best of K such runs rarely does. In the closed
@@ -501,18 +504,6 @@ class IslandCC:
         self.islands[k], self._stopped[k] = fresh, False
         self._events.append((self.iteration, "recombine", len(layout), f))
         return True
-
-    def run(self) -> PlacementResult:
-        self.begin()
-        while not self.step():
-            pass
-        return self.result()
-
-    def result(self) -> PlacementResult:
-        return PlacementResult(algorithm="cc", npde=self.best_npde, sensors=self.best_layout,
-                               evaluations=self.evaluations, iterations=self.iteration,
-                               wall_time_s=time.perf_counter() - self._t0, seed=self.seed, history=self.history,
-                               stop_reason=self.stop_reason, events=self.events)
 
     def change_evaluator(self, evaluator: NPDEEvaluator) -> None:
         for c in self.islands:
