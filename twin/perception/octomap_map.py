@@ -268,15 +268,16 @@ class OccupancyMap:
             return V, F
         return self._cached("surface", make)
 
-    def surface_points(self, p_W, n_face_W) -> np.ndarray:
+    def surface_points(self, p_W, n_face_W, *, index=None) -> np.ndarray:
         """Points p_W (N, 3) on exposed voxel faces of outward normal n_face_W (N, 3, axis-aligned), moved onto
         the surface the end points show, by at most one voxel: onto the plane of the voxel's end points (the
-        nearest point) where they show one within 72 deg of the face normal, else along -n_face_W onto the plane through their mean normal to
-        the face, at most one voxel deep. Points whose voxel has no end points (a map read from a .bt file
-        without its hits) stay on the face."""
+        nearest point) where they show one within 72 deg of the face normal, else along -n_face_W onto the
+        plane through their mean normal to the face, at most one voxel deep. Points whose voxel has no end
+        points (a map read from a .bt file without its hits) stay on the face. `index`: the faces' voxels as
+        `_hit_index` gives them, if already looked up."""
         p = np.asarray(p_W, float).reshape(-1, 3)
         n = np.asarray(n_face_W, float).reshape(-1, 3)
-        i, found = self._hit_index(self._face_keys(p, n))
+        i, found = index if index is not None else self._hit_index(self._face_keys(p, n))
         move = np.zeros_like(p)
         if found.any():
             pl = self._planes()
@@ -289,16 +290,17 @@ class OccupancyMap:
             move[f[usable]] = dist[:, None] * n_v[usable]
         return p - move
 
-    def surface_support(self, p_W, n_face_W, *, tolerance: float | None = None) -> np.ndarray:
+    def surface_support(self, p_W, n_face_W, *, tolerance: float | None = None, index=None) -> np.ndarray:
         """Whether each point p_W (N, 3) of an exposed face (outward normal n_face_W) lies within the spread of
         its voxel's end points across the face (N,): within sqrt(3) std of their mean along both face axes, plus
         `tolerance` (default a tenth of a voxel). A voxel a surface only grazes (a column's edge 2 cm into it)
         is occupied and shows a full face, most of it beside the surface. Voxels with fewer than
-        PLANE_MIN_HITS end points, or without moments (an old hits file or none), give True."""
+        PLANE_MIN_HITS end points, or without moments (an old hits file or none), give True. `index` as in
+        `surface_points`."""
         p = np.asarray(p_W, float).reshape(-1, 3)
         n = np.asarray(n_face_W, float).reshape(-1, 3)
         tol = 0.1 * self.resolution if tolerance is None else float(tolerance)
-        i, found = self._hit_index(self._face_keys(p, n))
+        i, found = index if index is not None else self._hit_index(self._face_keys(p, n))
         out = np.ones(len(p), bool)
         if not found.any() or not self._hit_moments.any():
             return out
@@ -375,12 +377,13 @@ class OccupancyMap:
         f = np.asarray(face_W, float).reshape(-1, 3)
         n_face = np.asarray(n_face_W, float).reshape(-1, 3)
         toward = np.asarray(toward_W, float).reshape(3)
-        supported = self.surface_support(f, n_face)
-        p = self.surface_points(f, n_face)
+        index = self._hit_index(self._face_keys(f, n_face))  # each face's voxel, looked up once
+        supported = self.surface_support(f, n_face, index=index)
+        p = self.surface_points(f, n_face, index=index)
         if not self._hit_moments.any():  # no planes kept (an old hits file, or none)
             return p, self.surface_normals(p, toward), supported
         n = np.zeros_like(p)
-        n_own, own = self._face_planes(*self._hit_index(self._face_keys(f, n_face)), n_face)
+        n_own, own = self._face_planes(*index, n_face)
         n[own] = n_own[own]
         rest = np.flatnonzero(~own)
         pl = self._planes()
