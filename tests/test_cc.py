@@ -210,9 +210,12 @@ def test_islands_recombine_by_replacing_the_worst_island_only_with_a_better_flee
         cc.step()
     worst = max(cc.islands, key=lambda c: c.incumbent_key)
     kept = next(c for c in cc.islands if c is not worst)
-    before = worst.best_npde
+    before, spent = worst.best_npde, cc.evaluations
     assert before > 0.4  # 25 iterations in, both islands still miss a patch or two
     assert cc.recombine()
+    # the replaced island's evaluations still count, beside the programme's 300 candidates and the new island's
+    fresh = next(c for c in cc.islands if c is not kept)
+    assert cc.evaluations >= spent + 300 + fresh.evaluations
     assert worst not in cc.islands and kept in cc.islands
     it, what, n, f = cc.events[-1]
     assert (it, what) == (25, "recombine") and f < 0.05 < before  # the joined fleet sees all four patches

@@ -407,7 +407,7 @@ class IslandCC(_Run):
         # run of Alg. 1 started from the best fleet of all islands' poses, if that fleet is better than it.
         self.recombine_every, self._at_stop_left = recombine_every, recombinations_at_stop if recombine_every else 0
         self._archive: list[tuple[SensorType, np.ndarray]] = []  # poses of incumbents since replaced
-        self._spent = 0  # density evaluations of the recombinations
+        self._spent = 0  # density evaluations of the recombinations and of replaced islands
         self._events: list[tuple[int, str, int, float]] = []
         self._rng = np.random.default_rng([seed, 7])
 
@@ -497,6 +497,7 @@ class IslandCC(_Run):
         if f >= worst.best_npde - 1e-12:
             return False
         self._archive += [(p.sensor_type, p.params.copy()) for p in worst.best_layout]
+        self._spent += worst.evaluations  # what the replaced island spent still counts
         fresh = CooperativeCMA(evaluator, self.types, self._own,
                                seed=int(self._rng.integers(2 ** 31)), apart=self.apart,
                                initial_params=[(p.sensor_type, p.params) for p in layout])
