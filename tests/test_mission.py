@@ -44,12 +44,27 @@ def test_unknown_museum_run_maps_moves_and_covers_without_collisions(tmp_path):
     assert rec["map_quality"]["precision"] >= 0.9 and rec["map_quality"]["recall"] >= 0.8
     assert sum(rec["travel_m"].values()) > 1.0 and rec["sim_time_s"] > 0
     assert set(rec["timings_s"]) == {"optimise", "plan", "simulate", "map"}
+    assert any(e[1] == "best" for e in rec["cc_events"])  # CC's own events are in the record
     for name in ("map.bt", "coverage.png", "replay.html", "scene.html"):
         assert (out / name).stat().st_size > 1000, name
     assert any((out / "views").iterdir())
     from twin.perception.octomap_map import OccupancyMap
     reloaded = OccupancyMap.read(out / "map.bt")
     assert reloaded.stats()["occupied_voxels"] == rec["map_stats"]["occupied_voxels"]
+
+
+def test_closed_loop_with_two_islands_recombines_on_the_map(tmp_path):
+    """The building's optimiser (two islands, recombination) in the loop, on the museum at a reduced budget: the
+    recombination runs on the map's region, the fleet reaches the target, nobody collides."""
+    out = tmp_path / "isl"
+    text = ("{region: {samples: 400}, mission: {max_rounds: 4, cc_iterations: 10}, "
+            "optimiser: {populations: 2, recombine_every: 10}}")
+    assert main(["run", MUSEUM, "--out", str(out), "--seed", "2", "--quiet", "--scenario-text", text]) == 0
+    rec = json.loads((out / "result.json").read_text())
+    assert rec["complete"] and rec["collisions"] == {"robot_environment": 0, "robot_robot": 0}
+    recombinations = [e for e in rec["cc_events"] if e[1] == "recombine"]
+    assert recombinations and all(0 <= e[3] < 0.05 for e in recombinations)
+    assert rec["stop_reason"] == "target" and rec["npde"] < 0.05, rec["rounds"]
 
 
 @pytest.mark.slow

@@ -946,7 +946,10 @@ class Mission:
             "emergency_stops": self.emergency_stops,
             "failed_robots": [r.name for r in self.robots if not r.alive],
             "map_stats": self.map.stats(), "map_quality": quality, "timings_s": self.timings.to_json(),
-            "events": self.events, "scenario": self.scenario.name, "visibility": "embree (map)",
+            "events": self.events,
+            # CC's own structural events, [iteration, add | remove | trial | best | recombine, sensors, NPDE]
+            "cc_events": [[int(i), what, int(n), float(f)] for i, what, n, f in self.cc.events] if self.cc else [],
+            "scenario": self.scenario.name, "visibility": "embree (map)",
             "samples": self.scenario.region.samples,
         }
 
