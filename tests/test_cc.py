@@ -219,6 +219,8 @@ def test_islands_recombine_by_replacing_the_worst_island_only_with_a_better_flee
     assert worst not in cc.islands and kept in cc.islands
     it, what, n, f = cc.events[-1]
     assert (it, what) == (25, "recombine") and f < 0.05 < before  # the joined fleet sees all four patches
+    cc.step()  # the new island leads, and its events count from the run's start, not from its own
+    assert cc.leader is not kept and cc.events[-1][:2] == (26, "best")
     for _ in range(200):
         cc.step()
     assert max(c.best_npde for c in cc.islands) == 0.0

@@ -402,6 +402,7 @@ class IslandCC(_Run):
         self.config, self.seed, self.on_iteration = config, seed, on_iteration
         self.iteration, self.history, self.stop_reason = 0, [], ""
         self._stopped = [False] * populations
+        self._born = [0] * populations  # the iteration each island started at (its own count starts at 0)
         # Recombination (`placement.recombine`): every `recombine_every` iterations (0 = never), and up to
         # `recombinations_at_stop` times when every island has stopped, the worst island is replaced by a fresh
         # run of Alg. 1 started from the best fleet of all islands' poses, if that fleet is better than it.
@@ -434,8 +435,11 @@ class IslandCC(_Run):
 
     @property
     def events(self):
-        """The leader's events, and every recombination as (iteration, "recombine", sensors, its NPDE)."""
-        return sorted(self.leader.events + self._events, key=lambda e: e[0])
+        """The leader's events, and every recombination as (iteration, "recombine", sensors, its NPDE); all
+        iterations counted from this run's start."""
+        born = self._born[self.islands.index(self.leader)]
+        own = [(i + born, what, n, f) for i, what, n, f in self.leader.events]
+        return sorted(own + self._events, key=lambda e: e[0])
 
     @property
     def evaluator(self):
@@ -502,7 +506,7 @@ class IslandCC(_Run):
                                seed=int(self._rng.integers(2 ** 31)), apart=self.apart,
                                initial_params=[(p.sensor_type, p.params) for p in layout])
         fresh.begin()
-        self.islands[k], self._stopped[k] = fresh, False
+        self.islands[k], self._stopped[k], self._born[k] = fresh, False, self.iteration
         self._events.append((self.iteration, "recombine", len(layout), f))
         return True
 
