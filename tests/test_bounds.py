@@ -18,8 +18,35 @@ def halves(m=100):
 def test_sample_scores_are_one_minus_the_bounded_error():
     required = np.array([2.0, 2.0, 2.0, 0.0])
     density = np.array([0.0, 1.0, 3.0, 5.0])
-    assert sample_scores(required, density) == pytest.approx([0.0, 0.5, 1.0, 0.0])
-    assert 1 - sample_scores(required[:3], density[:3]) == pytest.approx(bounded_error(required[:3], density[:3]))
+    assert sample_scores(required, density) == pytest.approx([0.0, 0.5, 1.0, 1.0])
+    # every sample, the one that asks for nothing too (eq. 7 gives it no error, so the bound must count it)
+    assert 1 - sample_scores(required, density) == pytest.approx(bounded_error(required, density))
+    assert 1 - sample_scores(required, np.zeros(4)) == pytest.approx(bounded_error(required, np.zeros(4)))
+
+
+def test_a_programme_stopped_before_any_solution_gives_no_bound_and_no_robots(monkeypatch):
+    import twin.placement.bounds as bounds
+
+    class Stopped:  # what milp returns when its time limit comes before a first solution
+        x, fun, status, message, mip_dual_bound = None, None, 1, "time limit", None
+
+    monkeypatch.setattr(bounds, "milp", lambda *a, **k: Stopped())
+    r = no_overlap_bound(halves(), [0, 0], [1])
+    assert r["bound"] == 0.0 and r["value"] == 1.0 and not r["x"].any() and not r["optimal"]
+
+
+def test_a_programme_stopped_early_reports_the_dual_bound_not_its_incumbent(monkeypatch):
+    import twin.placement.bounds as bounds
+    real = bounds.milp
+
+    def stopped(*a, **k):
+        res = real(*a, **k)
+        res.status, res.fun, res.mip_dual_bound = 1, res.fun + 0.2, res.fun - 0.1  # a worse incumbent, a gap
+        return res
+
+    monkeypatch.setattr(bounds, "milp", stopped)
+    r = no_overlap_bound(halves(), [0, 0], [1])
+    assert r["bound"] == pytest.approx(0.4) and r["value"] == pytest.approx(0.7)
 
 
 @pytest.mark.parametrize("integer", [True, False])

@@ -886,6 +886,7 @@ class Mission:
             moves = {name: s.params for name, s in goals.items()}
             moves.update(self._out_of_the_way(moves))
             unreachable = [n for n in self.move(moves) if n in goals]
+            lost_incumbent = False
             for name in unreachable:
                 r = self._by_name[name]
                 self.events.append({"t": round(self.t, 2), "event": "unreachable", "robot": name,
@@ -896,8 +897,9 @@ class Mission:
                 sp = species.get(id(goals[name]))
                 if sp is not None and sp in self.cc.population:
                     self.cc.remove_species(sp)  # its pose is infeasible now; CC may add another species
-                if not species:  # it was the incumbent's pose: that layout cannot be had
-                    self.cc.forget_incumbent()
+                lost_incumbent |= not species  # it was the incumbent's pose: that layout cannot be had
+            if lost_incumbent:  # once: with islands, each call forgets the then-leading island's incumbent
+                self.cc.forget_incumbent()
             self.layout = self._layout_after_move(goals, unreachable)
             self._handle_failures()
             mp = self.map_problem()

@@ -23,10 +23,11 @@ from scipy.optimize import Bounds, LinearConstraint, milp
 
 
 def candidate_poses(types, region, rng: np.random.Generator, per_type: int, pool=()) -> list[tuple[object, np.ndarray]]:
-    """Candidates for the programme: the `pool` poses ((type, params) pairs, e.g. CC's species), then `per_type`
+    """Candidates for the programme: the `pool` poses ((type, params) pairs, e.g. CC's species) that are still
+    feasible, then `per_type`
     poses per type, four in five aimed at a random sample by the type's `aim` (as CC's aimed species start), one
     in five drawn over its free poses."""
-    out = [(t, np.asarray(q, float)) for t, q in pool]
+    out = [(t, np.asarray(q, float)) for t, q in pool if t.feasible(q)]  # a pose since found blocked is out
     for t in types:
         drawn = 0
         while drawn < per_type:
@@ -50,9 +51,10 @@ def candidate_scores(evaluator, poses) -> sp.csr_matrix:
 
 
 def sample_scores(required: np.ndarray, density: np.ndarray) -> np.ndarray:
-    """a_ki = 1 - f_e of eq. (7) for one sensor alone: min(1, d / d_req); samples that ask for nothing score 0."""
+    """a_ki = 1 - f_e of eq. (7) for one sensor alone: min(1, d / d_req); samples that ask for nothing have no
+    error under eq. (7), so they score 1."""
     with np.errstate(divide="ignore", invalid="ignore"):
-        a = np.where(required > 0, density / required, 0.0)
+        a = np.where(required > 0, density / required, 1.0)
     return np.clip(a, 0.0, 1.0)
 
 
@@ -108,9 +110,14 @@ def no_overlap_bound(scores, type_of: np.ndarray, counts: np.ndarray, weights: n
                constraints=LinearConstraint(sp.vstack(rows).tocsc(), -np.inf, np.concatenate(limits)),
                integrality=np.concatenate([np.full(K, 1 if integer else 0), np.zeros(m)]), bounds=Bounds(0.0, 1.0),
                options={"time_limit": time_limit, "mip_rel_gap": 1e-3})
-    if res.x is None:
-        raise RuntimeError(f"the no-overlap bound's programme found no solution: {res.message}")
+    optimal = res.status == 0
+    # The bound: HiGHS's dual bound (valid when stopped early too), or a proven optimum; else nothing (-1 = all
+    # samples covered, NPDE >= 0). Without a solution (stopped before finding one), x = 0 is always feasible.
     dual = getattr(res, "mip_dual_bound", None) if integer else None
-    best = res.fun if dual is None or not np.isfinite(dual) else dual
-    return {"bound": float(max(0.0, 1.0 + best)), "value": float(max(0.0, 1.0 + res.fun)), "x": res.x[:K],
-            "optimal": res.status == 0}
+    if dual is not None and np.isfinite(dual):
+        lower = dual
+    else:
+        lower = res.fun if optimal and res.fun is not None else -1.0
+    x = res.x[:K] if res.x is not None else np.zeros(K)
+    value = 1.0 + res.fun if res.x is not None else 1.0
+    return {"bound": float(max(0.0, 1.0 + lower)), "value": float(max(0.0, value)), "x": x, "optimal": optimal}
