@@ -355,12 +355,13 @@ def fleet_bound(problem: Problem3D, *, candidates: int = 1000, seed: int = 0, la
                 time_limit: float = 120.0) -> dict:
     """Sec. VI-B's physical limit over the fleet's real footprints: the lower bound on NPDE of
     `placement.bounds.no_overlap_bound` over `candidates` poses per robot type (`candidate_poses`); the poses of
-    `layouts` (lists of PlacedSensor, e.g. CC's results) join them, so the bound is below each of those
-    layouts' NPDE on this region. Robots keep apart (`KeepApart.conflict_groups`); close pairs the groups miss
+    `layouts` (lists of PlacedSensor, e.g. CC's results) join them, so the bound is below the NPDE of each of
+    those layouts whose robots keep apart, on this region (the experiment's CC runs are scored on their own
+    seeds' samples). Robots keep apart (`KeepApart.conflict_groups`); close pairs the groups miss
     are allowed, so the bound only gets lower. It bounds layouts made of these candidates, not every pose: the
     richer the candidates, the closer it is to the true limit.
 
-    Returns `bound_npde`, `layout_npde` (eq. 9 with f_c = max for the programme's chosen candidates),
+    Returns `bound_npde`, `layout_npde` (eq. 9 with the scenario's f_c for the programme's chosen candidates),
     `layout_apart` (whether those keep apart), `lp_bound_npde` (the relaxation, for comparison), `optimal`,
     and the candidates' counts."""
     from .placement.bounds import candidate_poses, candidate_scores, no_overlap_bound
