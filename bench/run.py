@@ -123,20 +123,18 @@ def bench_recombination(seed: int = 0, per_type: int = 300) -> None:
     HiGHS, which stops at 30 s with its best solution. Aimed candidates only (no islands' pool)."""
     import numpy as np
     from twin.pipeline3d import KeepApart, build_problem3d
-    from twin.placement.bounds import candidate_poses, candidate_scores, no_overlap_bound
+    from twin.placement.bounds import CandidateProgramme
     scenario = load_scenario(ROOT / "scenarios" / "building.yaml")
     problem = build_problem3d(scenario, seed=seed)
     t0 = time.perf_counter()
-    poses = candidate_poses(problem.types, problem.region, np.random.default_rng(seed), per_type)
-    A = candidate_scores(problem.evaluator, poses)
+    programme = CandidateProgramme(problem.evaluator, problem.types, np.random.default_rng(seed), per_type,
+                                   apart=KeepApart(scenario))
     t1 = time.perf_counter()
-    groups = KeepApart(scenario).conflict_groups(poses)
-    out = no_overlap_bound(A, [problem.types.index(t) for t, _ in poses], [t.max_count for t in problem.types],
-                           groups=groups, time_limit=30.0)
+    out = programme.solve(time_limit=30.0)
     t2 = time.perf_counter()
-    print(f"one recombination programme, building, {len(poses)} candidates, {len(groups)} keep-apart groups: "
-          f"candidates {t1 - t0:.1f} s + HiGHS {t2 - t1:.1f} s ({'optimal' if out['optimal'] else 'stopped'}), "
-          f"bound over these candidates {out['bound']:.4f}")
+    print(f"one recombination programme, building, {len(programme.poses)} candidates, {len(programme.groups)} "
+          f"keep-apart groups: candidates {t1 - t0:.1f} s + HiGHS {t2 - t1:.1f} s "
+          f"({'optimal' if out['optimal'] else 'stopped'}), bound over these candidates {out['bound']:.4f}")
 
 
 def main() -> None:

@@ -364,22 +364,17 @@ def fleet_bound(problem: Problem3D, *, candidates: int = 1000, seed: int = 0, la
     Returns `bound_npde`, `layout_npde` (eq. 9 with the scenario's f_c for the programme's chosen candidates),
     `layout_apart` (whether those keep apart), `lp_bound_npde` (the relaxation, for comparison), `optimal`,
     and the candidates' counts."""
-    from .placement.bounds import candidate_poses, candidate_scores, no_overlap_bound
-    region, ev = problem.region, problem.evaluator
-    pool = [(s.sensor_type, s.params) for layout in layouts for s in layout]
-    poses = candidate_poses(problem.types, region, np.random.default_rng([seed, 11]), candidates, pool)
-    A = candidate_scores(ev, poses)
-    type_of = np.array([problem.types.index(t) for t, _ in poses])
+    from .placement.bounds import CandidateProgramme
     apart = KeepApart(problem.scenario)
-    groups = apart.conflict_groups(poses)
-    counts = np.array([t.max_count for t in problem.types])
-    lp = no_overlap_bound(A, type_of, counts, region.weights, groups=groups, integer=False)
-    out = no_overlap_bound(A, type_of, counts, region.weights, groups=groups, integer=integer,
-                           time_limit=time_limit) if integer else lp
-    chosen = [poses[k] for k in np.flatnonzero(out["x"] > 0.5)]
+    pool = [(s.sensor_type, s.params) for layout in layouts for s in layout]
+    programme = CandidateProgramme(problem.evaluator, problem.types, np.random.default_rng([seed, 11]), candidates,
+                                   pool, apart)
+    lp = programme.solve(integer=False)
+    out = programme.solve(integer=True, time_limit=time_limit) if integer else lp
+    chosen = out["chosen"]
     layout = [PlacedSensor(t, q) for t, q in chosen]
     return {"bound_npde": out["bound"], "lp_bound_npde": lp["bound"], "optimal": out["optimal"],
-            "layout_npde": score_layout(ev, layout) if layout else 1.0,
+            "layout_npde": score_layout(problem.evaluator, layout) if layout else 1.0,
             "layout_apart": all(apart(a, qa, b, qb) for i, (a, qa) in enumerate(chosen) for b, qb in chosen[i + 1:]),
             "layout": [(t.name, [round(float(v), 4) for v in q]) for t, q in chosen],
-            "candidates": len(poses), "keep_apart_groups": len(groups)}
+            "candidates": len(programme.poses), "keep_apart_groups": len(programme.groups)}

@@ -42,6 +42,29 @@ def candidate_poses(types, region, rng: np.random.Generator, per_type: int, pool
     return out
 
 
+class CandidateProgramme:
+    """The programme of this module over candidate poses (`candidate_poses`) on an evaluator's region, its
+    scores computed once: `solve` runs it as the MILP or the LP. `apart`, if it has `conflict_groups(poses)`,
+    gives the keep-apart groups. `spent` is how many densities the scores cost."""
+
+    def __init__(self, evaluator, sensor_types, rng: np.random.Generator, per_type: int, pool=(), apart=None):
+        types = list(sensor_types)
+        self.poses = candidate_poses(types, evaluator.region, rng, per_type, pool)
+        self.scores = candidate_scores(evaluator, self.poses)
+        self.type_of = np.array([types.index(t) for t, _ in self.poses])
+        self.counts = np.array([t.max_count for t in types])
+        self.weights = evaluator.region.weights
+        self.groups = apart.conflict_groups(self.poses) if hasattr(apart, "conflict_groups") else []
+        self.spent = len(self.poses)
+
+    def solve(self, *, integer: bool = True, time_limit: float = 120.0) -> dict:
+        """`no_overlap_bound` of these candidates; adds `chosen`, the (type, params) of x > 0.5."""
+        out = no_overlap_bound(self.scores, self.type_of, self.counts, self.weights, groups=self.groups,
+                               integer=integer, time_limit=time_limit)
+        out["chosen"] = [self.poses[k] for k in np.flatnonzero(out["x"] > 0.5)]
+        return out
+
+
 def candidate_scores(evaluator, poses) -> sp.csr_matrix:
     """a_ki (K, m) of every candidate pose on the evaluator's region (eq. 2 with visibility, then eq. 7)."""
     from .cost import Sensor

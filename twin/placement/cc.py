@@ -89,8 +89,9 @@ class _Run:
     def run(self) -> PlacementResult:
         """Until a stop rule fires (Alg. 1 line 3)."""
         self.begin()
-        while not self.step():
-            pass
+        stopped = False
+        while not stopped:
+            stopped = self.step()
         return self.result()
 
     def result(self) -> PlacementResult:

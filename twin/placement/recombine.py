@@ -12,7 +12,7 @@ from typing import Sequence
 
 import numpy as np
 
-from .bounds import candidate_poses, candidate_scores, no_overlap_bound
+from .bounds import CandidateProgramme
 from .cost import NPDEEvaluator
 from .result import PlacedSensor, score_layout
 
@@ -38,18 +38,12 @@ def recombined_layout(evaluator: NPDEEvaluator, sensor_types: Sequence, pool, *,
     type's `max_count`, as the no-overlap programme chooses it (stopped after `time_limit` s with its best
     solution). `apart` (CC's hook, optional) gives the programme its groups (`conflict_groups`) and keeps the
     chosen robots apart (`kept_apart`); then constraint (6). Returns (layout, density evaluations spent)."""
-    types = list(sensor_types)
-    poses = candidate_poses(types, evaluator.region, rng, per_type, pool)
-    A = candidate_scores(evaluator, poses)
-    type_of = np.array([types.index(t) for t, _ in poses])
-    groups = apart.conflict_groups(poses) if hasattr(apart, "conflict_groups") else []
-    out = no_overlap_bound(A, type_of, np.array([t.max_count for t in types]), evaluator.region.weights,
-                           groups=groups, time_limit=time_limit)
-    layout = [PlacedSensor(t, np.asarray(q, float).copy()) for t, q in (poses[k] for k in
-                                                                       np.flatnonzero(out["x"] > 0.5))]
+    programme = CandidateProgramme(evaluator, sensor_types, rng, per_type, pool, apart)
+    out = programme.solve(time_limit=time_limit)
+    layout = [PlacedSensor(t, np.asarray(q, float).copy()) for t, q in out["chosen"]]
     if apart is not None:
         layout = kept_apart(evaluator, layout, apart)
-    return satisfy_contribution_constraint(evaluator, layout, contribution_factor), len(poses)
+    return satisfy_contribution_constraint(evaluator, layout, contribution_factor), programme.spent
 
 
 def kept_apart(evaluator: NPDEEvaluator, layout: list[PlacedSensor], apart) -> list[PlacedSensor]:
