@@ -53,6 +53,12 @@ optimiser:
   # "Session 5")
   populations: 2
   recombine_every: 100
+  # then one CMA-ES over all eight robots from CC's result (placement/polish.py): Alg. 1 moves one robot at a
+  # time, and where footprints meet two must move together (known map: 0.145 -> 0.119 on seed 0, BUILD_NOTES.md,
+  # "Session 6"); the closed loop does not polish
+  polish_patience: 100
+  polish_sigma: 0.005
+  polish_popsize: 28
   patience: 100
   target_npde: 0.01
 mission:

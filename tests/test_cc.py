@@ -234,3 +234,64 @@ def test_periodic_recombination_runs_to_the_stop_rule():
                  recombine_every=20).run()
     assert r.npde < 0.01 and r.stop_reason == "no-improvement"
     assert [e[0] for e in r.to_json()["events"] if e[1] == "recombine"][0] == 20
+
+
+# --- the joint polish (placement.polish) -----------------------------------------------------------------------
+
+def test_the_polish_brings_an_offset_layout_back_over_its_patches():
+    from twin.placement.polish import polish_layout
+    ev = NPDEEvaluator(patches_region(PATCHES))
+    t = sensor_type()
+    off = [PlacedSensor(t, np.array([cx + 0.5, cy + 0.4, 1.5, 0.0])) for cx, cy in PATCHES]
+    start = score_layout(ev, off)
+    p = polish_layout(ev, off, sigma0=0.05, patience=20, seed=0)
+    assert start > 0.1 and p.npde < 0.01
+    assert p.npde == pytest.approx(score_layout(ev, p.layout))
+    nearest = sorted(min(range(3), key=lambda k: np.hypot(*(s.params[:2] - PATCHES[k]))) for s in p.layout)
+    assert nearest == [0, 1, 2]  # the same three sensors, each back over its own patch
+    f = [h[1] for h in p.history]
+    assert f[0] == pytest.approx(start) and all(b <= a for a, b in zip(f, f[1:]))
+    assert p.evaluations == p.history[-1][0] and p.evaluations % 3 == 0  # three densities per layout
+
+
+def test_the_polish_never_returns_robots_closer_than_apart_allows():
+    from twin.placement.polish import polish_layout, violations
+    # two patches 0.9 m apart, cameras that must stand 2.5 m apart in x: the best layout presses them together
+    # as far as allowed, so without the rule the polish would end closer
+    apart = lambda ta, qa, tb, qb: abs(qa[0] - qb[0]) >= 2.5
+    ev = NPDEEvaluator(patches_region([(1.0, 2.0), (1.9, 2.0)], per_patch=200))
+    t = sensor_type()
+    yaw = np.pi / 2  # the footprints' long sides along x
+    layout = [PlacedSensor(t, np.array([0.0, 2.0, 1.5, yaw])), PlacedSensor(t, np.array([2.9, 2.0, 1.5, yaw]))]
+    start = score_layout(ev, layout)
+    p = polish_layout(ev, layout, apart=apart, sigma0=0.05, patience=20, seed=1)
+    a, b = (s.params for s in p.layout)
+    assert start > 0.3 and p.npde < 0.03
+    assert abs(a[0] - b[0]) >= 2.5 and abs(a[0] - b[0]) < 2.8  # pressed against the rule, not past it
+    assert violations([t, t], [a, b], apart) == 0 and all(t.feasible(s.params) for s in p.layout)
+    free = polish_layout(ev, layout, sigma0=0.05, patience=20, seed=1)
+    assert violations([t, t], [s.params for s in free.layout], apart) == 1  # the rule is what held them
+
+
+def test_the_polish_takes_no_layout_that_breaks_constraint_6():
+    from twin.placement.polish import polish_layout
+    ev = NPDEEvaluator(patches_region(PATCHES))
+    t = sensor_type()
+    off = [PlacedSensor(t, np.array([cx + 0.5, cy + 0.4, 1.5, 0.0])) for cx, cy in PATCHES]
+    # T_c = 2 / n: no layout has each sensor contribute twice its share, so nothing better may be taken
+    p = polish_layout(ev, off, sigma0=0.05, patience=10, contribution_factor=2.0, seed=0)
+    assert p.npde == pytest.approx(score_layout(ev, off))
+    assert all(np.array_equal(a.params, b.params) for a, b in zip(p.layout, off))
+
+
+def test_a_polished_result_goes_on_from_where_cc_stopped():
+    from twin.placement.polish import polished_result
+    ev = NPDEEvaluator(patches_region(PATCHES))
+    cc = CooperativeCMA(ev, [sensor_type()], CCConfig(stop=StopCriteria(patience=10, max_evaluations=600)), seed=0)
+    result = cc.run()
+    out = polished_result(ev, result, sigma0=0.05, patience=10, seed=0)
+    assert out.npde <= result.npde and out.npde == pytest.approx(score_layout(ev, out.sensors))
+    assert out.history[:len(result.history)] == result.history
+    assert out.evaluations > result.evaluations and out.history[-1][0] == out.evaluations
+    assert out.events[-1][:3] == (result.iterations, "polish", len(out.sensors))
+    assert len(out.sensors) == len(result.sensors)

@@ -52,6 +52,9 @@ BAD = {
     "no population": (with_(["optimiser", "populations"], 0), "optimiser.populations: must be >= 1"),
     "negative recombination period": (with_(["optimiser", "recombine_every"], -5),
                                       "optimiser.recombine_every: must be >= 0"),
+    "negative polish patience": (with_(["optimiser", "polish_patience"], -1),
+                                 "optimiser.polish_patience: must be >= 0"),
+    "zero polish step": (with_(["optimiser", "polish_sigma"], 0.0), "optimiser.polish_sigma: must be > 0"),
 }
 
 

@@ -20,6 +20,7 @@ from .placement.cost import Combination, NPDEEvaluator, Region
 from .placement.dgc import DGCModel, area_per_pixel_cost, run_dgc
 from .placement.glob import run_glob
 from .placement.greedy import run_greedy
+from .placement.polish import polished_result
 from .placement.polygon2d import CoverageLimit, polygon_region, sensor_lower_bound, single_camera_limit
 from .placement.result import PlacedSensor, PlacementResult, score_layout
 from .placement.species import DownwardCamera2D
@@ -75,6 +76,16 @@ def cc_config(scenario: Scenario) -> CCConfig:
                     npde_tolerance=o.npde_tolerance, species_init=o.species_init, stop=stop_criteria(scenario))
 
 
+def polished(evaluator, result: PlacementResult, o, *, apart=None, seed: int = 0) -> PlacementResult:
+    """CC's result, polished by one CMA-ES over all its sensors when the scenario asks for it
+    (`optimiser.polish_patience`, `placement.polish`); as it is otherwise."""
+    if not o.polish_patience:
+        return result
+    return polished_result(evaluator, result, apart=apart, sigma0=o.polish_sigma, patience=o.polish_patience,
+                           popsize=o.polish_popsize or None,
+                           contribution_factor=None if o.fixed_n else o.contribution_factor, seed=seed)
+
+
 def run_algorithm(problem: Problem2D, *, algorithm: str, seed: int, n: int | None = None,
                   on_iteration=None) -> PlacementResult:
     """Run one of cc | glob | dgc | greedy on the problem; `n` overrides the scenario's number of sensors."""
@@ -83,8 +94,9 @@ def run_algorithm(problem: Problem2D, *, algorithm: str, seed: int, n: int | Non
     stop = stop_criteria(s)
     if algorithm == "cc":
         cfg = replace(cc_config(s), n_initial=n)
-        return make_cc(problem.evaluator, [problem.sensor_type], cfg, populations=s.optimiser.populations,
-                       recombine_every=s.optimiser.recombine_every, seed=seed, on_iteration=on_iteration).run()
+        result = make_cc(problem.evaluator, [problem.sensor_type], cfg, populations=s.optimiser.populations,
+                         recombine_every=s.optimiser.recombine_every, seed=seed, on_iteration=on_iteration).run()
+        return polished(problem.evaluator, result, s.optimiser, seed=seed)
     if algorithm == "glob":
         return run_glob(problem.evaluator, [problem.sensor_type] * n, seed=seed, sigma0=s.optimiser.sigma0,
                         stop=stop)

@@ -14,7 +14,7 @@ import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 from scipy.optimize import linear_sum_assignment
 
-from .pipeline import cc_config, layout_entries, params_from_entry, stop_criteria, write_json
+from .pipeline import cc_config, layout_entries, params_from_entry, polished, stop_criteria, write_json
 from .placement.camera import Camera, as_matrix
 from .placement.cc import CooperativeCMA, make_cc
 from .placement.cost import Combination, NPDEEvaluator, Region
@@ -208,9 +208,11 @@ def run_placement3d(problem: Problem3D, *, algorithm: str, seed: int, on_iterati
     s = problem.scenario
     if algorithm == "cc":
         o = s.optimiser
-        return make_cc(problem.evaluator, problem.types, cc_config(s), populations=o.populations,
-                       recombine_every=o.recombine_every, seed=seed, on_iteration=on_iteration,
-                       apart=KeepApart(s)).run()
+        apart = KeepApart(s)
+        result = make_cc(problem.evaluator, problem.types, cc_config(s), populations=o.populations,
+                         recombine_every=o.recombine_every, seed=seed, on_iteration=on_iteration,
+                         apart=apart).run()
+        return polished(problem.evaluator, result, o, apart=apart, seed=seed)
     if algorithm == "glob":  # the whole fleet at once, fixed n
         fleet = [t for t in problem.types for _ in range(t.max_count)]
         return run_glob(problem.evaluator, fleet, seed=seed, sigma0=s.optimiser.sigma0, stop=stop_criteria(s))

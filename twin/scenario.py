@@ -70,6 +70,10 @@ class OptimiserSpec:
     species_init: str = "random"  # new species: "random" (paper) or "aimed" at the worst-covered samples
     populations: int = 1  # cc: independent runs of Alg. 1 stepped together, the best one wins (1 = paper)
     recombine_every: int = 0  # cc: every this many iterations the best fleet of all runs' poses restarts the worst
+    polish_patience: int = 0  # cc: then one CMA-ES over all sensors from the result, until this many generations
+    #                           bring nothing better (0 = no polish, the paper)
+    polish_sigma: float = 0.01  # that CMA-ES's initial step, fraction of each type's box
+    polish_popsize: int = 0  # its population (0 = pycma's default, 4 + 3 ln of the parameters)
     patience: int = 50  # stop when the best has not improved over this many iterations
     max_evaluations: int | None = None  # stop after this many candidate evaluations
     target_npde: float | None = None  # stop when the best NPDE reaches this
@@ -150,6 +154,9 @@ def validate(s: Scenario, *, file) -> None:
     need(o.offspring >= 1, "optimiser.offspring", "must be >= 1")
     need(o.populations >= 1, "optimiser.populations", "must be >= 1")
     need(o.recombine_every >= 0, "optimiser.recombine_every", "must be >= 0 (0 = never)")
+    need(o.polish_patience >= 0, "optimiser.polish_patience", "must be >= 0 (0 = no polish)")
+    need(o.polish_sigma > 0, "optimiser.polish_sigma", "must be > 0")
+    need(o.polish_popsize >= 0, "optimiser.polish_popsize", "must be >= 0 (0 = pycma's default)")
     need(o.patience >= 1, "optimiser.patience", "must be >= 1")
     need(o.combination in ("max", "pnorm"), "optimiser.combination", f"must be 'max' or 'pnorm', got {o.combination!r}")
     need(o.p >= 1, "optimiser.p", "must be >= 1")
