@@ -265,3 +265,30 @@ def test_robot_bodies_everyone_uses_are_the_models_collision_shapes(museum):
     assert len(ground) == 4 and all(isinstance(s, Cylinder) for s in ground)
     assert all(s.radius() == BODIES["ground"].radius and s.length() == BODIES["ground"].height for s in ground)
     assert len(aerial) == 4 and all(isinstance(s, Sphere) and s.radius() == BODIES["aerial"].radius for s in aerial)
+
+
+def test_the_building_polish_improves_cc_and_keeps_robots_free_and_apart():
+    from twin.pipeline3d import KeepApart
+    # the building as committed (polish on), at a reduced budget: one island, 400 samples
+    scenario = load_scenario(ROOT / "scenarios/building.yaml", override_text=(
+        "{region: {samples: 400}, optimiser: {populations: 1, recombine_every: 0, max_evaluations: 1500, "
+        "polish_patience: 15, polish_popsize: 0}}"))
+    problem = build_problem3d(scenario, seed=0)
+    r = run_placement3d(problem, algorithm="cc", seed=0)
+    polish = [e for e in r.events if e[1] == "polish"]
+    assert len(polish) == 1
+    before = next(h[1] for h in r.history if h[0] >= 1500)  # CC's incumbent when its budget ran out
+    assert r.npde < before - 0.02  # at this budget: 0.542 -> 0.471
+    assert r.evaluations == r.history[-1][0] > 1500
+    from twin.placement.result import score_layout
+    assert score_layout(problem.evaluator, r.sensors) == pytest.approx(r.npde)
+    apart = KeepApart(scenario)
+    for i, s in enumerate(r.sensors):
+        assert problem.checker.free(s.sensor_type.kind, s.params)
+        assert all(apart(s.sensor_type, s.params, o.sensor_type, o.params) for o in r.sensors[i + 1:])
+    # the no-overlap bound, with this layout among its candidates, is positive here (the museum's is 0) and
+    # below both this layout and the programme's own choice
+    from twin.pipeline3d import fleet_bound
+    b = fleet_bound(problem, candidates=200, seed=0, layouts=[r.sensors], time_limit=30)
+    assert 0.05 < b["lp_bound_npde"] <= b["bound_npde"] + 1e-9 <= r.npde + 1e-9
+    assert b["bound_npde"] <= b["layout_npde"] + 1e-9
