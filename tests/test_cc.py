@@ -1,4 +1,5 @@
 """Alg. 1 on problems whose answer is known."""
+import dataclasses
 import json
 
 import numpy as np
@@ -251,7 +252,6 @@ def test_the_polish_brings_an_offset_layout_back_over_its_patches():
     assert nearest == [0, 1, 2]  # the same three sensors, each back over its own patch
     f = [h[1] for h in p.history]
     assert f[0] == pytest.approx(start) and all(b <= a for a, b in zip(f, f[1:]))
-    assert p.evaluations == p.history[-1][0] and p.evaluations % 3 == 0  # three densities per layout
 
 
 def test_the_polish_never_returns_robots_closer_than_apart_allows():
@@ -267,10 +267,11 @@ def test_the_polish_never_returns_robots_closer_than_apart_allows():
     p = polish_layout(ev, layout, apart=apart, sigma0=0.05, patience=20, seed=1)
     a, b = (s.params for s in p.layout)
     assert start > 0.3 and p.npde < 0.03
-    assert abs(a[0] - b[0]) >= 2.5 and abs(a[0] - b[0]) < 2.8  # pressed against the rule, not past it
+    assert 2.5 <= abs(a[0] - b[0]) < 2.55  # pressed against the rule, not past it
     assert violations([t, t], [a, b], apart) == 0 and all(t.feasible(s.params) for s in p.layout)
     free = polish_layout(ev, layout, sigma0=0.05, patience=20, seed=1)
     assert violations([t, t], [s.params for s in free.layout], apart) == 1  # the rule is what held them
+    assert free.npde <= p.npde
 
 
 def test_the_polish_takes_no_layout_that_breaks_constraint_6():
@@ -290,8 +291,31 @@ def test_a_polished_result_goes_on_from_where_cc_stopped():
     cc = CooperativeCMA(ev, [sensor_type()], CCConfig(stop=StopCriteria(patience=10, max_evaluations=600)), seed=0)
     result = cc.run()
     out = polished_result(ev, result, sigma0=0.05, patience=10, seed=0)
-    assert out.npde <= result.npde and out.npde == pytest.approx(score_layout(ev, out.sensors))
+    assert out.npde < result.npde - 0.05 and out.npde == pytest.approx(score_layout(ev, out.sensors))
     assert out.history[:len(result.history)] == result.history
-    assert out.evaluations > result.evaluations and out.history[-1][0] == out.evaluations
-    assert out.events[-1][:3] == (result.iterations, "polish", len(out.sensors))
+    evals, f = zip(*out.history)
+    assert all(b >= a for a, b in zip(evals, evals[1:])) and all(b <= a for a, b in zip(f, f[1:]))
+    assert out.history[-1] == [out.evaluations, out.npde]
+    assert out.events[-1] == (result.iterations, "polish", len(out.sensors), out.npde)
     assert len(out.sensors) == len(result.sensors)
+    again = polished_result(ev, result, sigma0=0.05, patience=10, seed=0)
+    assert _without_wall_time(again) == _without_wall_time(out)  # seeded
+    empty = dataclasses.replace(result, sensors=[], npde=float("inf"))
+    assert polished_result(ev, empty, patience=10) is empty  # no incumbent, nothing to polish
+
+
+def test_the_pipeline_polishes_only_when_asked_and_within_the_evaluation_budget():
+    from types import SimpleNamespace
+    from twin.pipeline import polished
+    ev = NPDEEvaluator(patches_region(PATCHES))
+    result = CooperativeCMA(ev, [sensor_type()], CCConfig(stop=StopCriteria(patience=10, max_evaluations=600)),
+                            seed=0).run()
+    o = SimpleNamespace(polish_patience=0, polish_sigma=0.05, polish_popsize=0, max_evaluations=None,
+                        fixed_n=False, contribution_factor=0.25)
+    assert polished(ev, result, o) is result  # patience 0: no polish (the paper)
+    o.polish_patience = 10
+    spent = SimpleNamespace(**{**vars(o), "max_evaluations": result.evaluations})
+    assert polished(ev, result, spent) is result  # CC used the whole budget
+    capped = polished(ev, result, SimpleNamespace(**{**vars(o), "max_evaluations": result.evaluations + 300}))
+    # the budget is checked between generations: pycma's 11 candidates of 3 sensors may follow the last check
+    assert result.evaluations + 300 <= capped.evaluations <= result.evaluations + 300 + 11 * 3

@@ -55,6 +55,8 @@ BAD = {
     "negative polish patience": (with_(["optimiser", "polish_patience"], -1),
                                  "optimiser.polish_patience: must be >= 0"),
     "zero polish step": (with_(["optimiser", "polish_sigma"], 0.0), "optimiser.polish_sigma: must be > 0"),
+    "polish population of one": (with_(["optimiser", "polish_popsize"], 1),
+                                 "optimiser.polish_popsize: must be 0 (pycma's default) or >= 2"),
 }
 
 

@@ -269,17 +269,19 @@ def test_robot_bodies_everyone_uses_are_the_models_collision_shapes(museum):
 
 def test_the_building_polish_improves_cc_and_keeps_robots_free_and_apart():
     from twin.pipeline3d import KeepApart
-    # the building as committed (polish on), at a reduced budget: one island, 400 samples
+    # the building as committed (polish on), at a reduced budget: one island, 400 samples, CC's patience 15,
+    # then the polish in what is left of 12,000 evaluations
     scenario = load_scenario(ROOT / "scenarios/building.yaml", override_text=(
-        "{region: {samples: 400}, optimiser: {populations: 1, recombine_every: 0, max_evaluations: 1500, "
-        "polish_patience: 15, polish_popsize: 0}}"))
+        "{region: {samples: 400}, optimiser: {populations: 1, recombine_every: 0, max_evaluations: 12000, "
+        "patience: 15, polish_patience: 15, polish_popsize: 0}}"))
     problem = build_problem3d(scenario, seed=0)
     r = run_placement3d(problem, algorithm="cc", seed=0)
     polish = [e for e in r.events if e[1] == "polish"]
     assert len(polish) == 1
-    before = next(h[1] for h in r.history if h[0] >= 1500)  # CC's incumbent when its budget ran out
-    assert r.npde < before - 0.02  # at this budget: 0.542 -> 0.471
-    assert r.evaluations == r.history[-1][0] > 1500
+    before = [e for e in r.events if e[1] == "best"][-1][3]  # CC's incumbent
+    assert r.npde < before - 0.02  # at this budget: 0.398 -> 0.368
+    assert r.evaluations == r.history[-1][0] and r.history[-1][1] == r.npde
+    assert 12000 <= r.evaluations <= 12000 + 13 * 8  # the budget is shared, checked once per generation
     from twin.placement.result import score_layout
     assert score_layout(problem.evaluator, r.sensors) == pytest.approx(r.npde)
     apart = KeepApart(scenario)

@@ -78,11 +78,15 @@ def cc_config(scenario: Scenario) -> CCConfig:
 
 def polished(evaluator, result: PlacementResult, o, *, apart=None, seed: int = 0) -> PlacementResult:
     """CC's result, polished by one CMA-ES over all its sensors when the scenario asks for it
-    (`optimiser.polish_patience`, `placement.polish`); as it is otherwise."""
+    (`optimiser.polish_patience`, `placement.polish`), within what is left of `optimiser.max_evaluations`; as it
+    is otherwise."""
     if not o.polish_patience:
         return result
+    left = None if o.max_evaluations is None else o.max_evaluations - result.evaluations  # one budget for both
+    if left is not None and left <= 0:
+        return result
     return polished_result(evaluator, result, apart=apart, sigma0=o.polish_sigma, patience=o.polish_patience,
-                           popsize=o.polish_popsize or None,
+                           popsize=o.polish_popsize or None, max_evaluations=left,
                            contribution_factor=None if o.fixed_n else o.contribution_factor, seed=seed)
 
 

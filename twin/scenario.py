@@ -73,7 +73,7 @@ class OptimiserSpec:
     polish_patience: int = 0  # cc: then one CMA-ES over all sensors from the result, until this many generations
     #                           bring nothing better (0 = no polish, the paper)
     polish_sigma: float = 0.01  # that CMA-ES's initial step, fraction of each type's box
-    polish_popsize: int = 0  # its population (0 = pycma's default, 4 + 3 ln of the parameters)
+    polish_popsize: int = 0  # its population (0 = pycma's default, 4 + floor(3 ln N) for N parameters)
     patience: int = 50  # stop when the best has not improved over this many iterations
     max_evaluations: int | None = None  # stop after this many candidate evaluations
     target_npde: float | None = None  # stop when the best NPDE reaches this
@@ -156,7 +156,8 @@ def validate(s: Scenario, *, file) -> None:
     need(o.recombine_every >= 0, "optimiser.recombine_every", "must be >= 0 (0 = never)")
     need(o.polish_patience >= 0, "optimiser.polish_patience", "must be >= 0 (0 = no polish)")
     need(o.polish_sigma > 0, "optimiser.polish_sigma", "must be > 0")
-    need(o.polish_popsize >= 0, "optimiser.polish_popsize", "must be >= 0 (0 = pycma's default)")
+    need(o.polish_popsize == 0 or o.polish_popsize >= 2, "optimiser.polish_popsize",
+         f"must be 0 (pycma's default) or >= 2, got {o.polish_popsize}")
     need(o.patience >= 1, "optimiser.patience", "must be >= 1")
     need(o.combination in ("max", "pnorm"), "optimiser.combination", f"must be 'max' or 'pnorm', got {o.combination!r}")
     need(o.p >= 1, "optimiser.p", "must be >= 1")

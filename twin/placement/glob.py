@@ -13,7 +13,7 @@ import numpy as np
 from .cc import StopCriteria
 from .cost import NPDEEvaluator, Sensor
 from .result import PlacedSensor, PlacementResult, score_layout
-from .species import SensorType
+from .species import JointParams, SensorType
 
 
 def run_glob(evaluator: NPDEEvaluator, sensor_types: Sequence[SensorType], *, seed: int, sigma0: float = 0.3,
@@ -27,20 +27,17 @@ def run_glob(evaluator: NPDEEvaluator, sensor_types: Sequence[SensorType], *, se
     t0 = time.perf_counter()
     rng = np.random.default_rng(seed)
     types = list(sensor_types)
-    dims = [t.dim for t in types]
-    cuts = np.cumsum([0] + dims)
+    joint = JointParams(types)
     if initial_params is None:
         initial_params = [t.sample_initial(rng) for t in types]
-    x0 = np.concatenate([t.to_unit(p) for t, p in zip(types, initial_params)])
+    x0 = joint.encode(initial_params)
     opts = {"bounds": [0.0, 1.0], "seed": int(rng.integers(1, 2**31 - 1)), "verbose": -9,
             "CMA_stds": None, "tolfun": 0, "tolx": 0, "tolfunhist": 0, "tolstagnation": 10**9}
     if popsize is not None:
         opts["popsize"] = popsize
     es = cma.CMAEvolutionStrategy(x0, sigma0, opts)
 
-    def decode(u):
-        u = np.asarray(u)
-        return [t.from_unit(u[cuts[i]:cuts[i + 1]]) for i, t in enumerate(types)]
+    decode = joint.decode
 
     def f(u):
         return evaluator.npde([Sensor(t.camera, t.X_WC(p)) for t, p in zip(types, decode(u))])

@@ -80,6 +80,23 @@ class SensorType(abc.ABC):
         return [float(v) for v in X[:3, 3]], [float(math.degrees(a)) for a in rpy]
 
 
+class JointParams:
+    """Several sensors' parameters as one vector of their concatenated normalised boxes, for the optimisers that
+    move every sensor at once (Glob, the polish)."""
+
+    def __init__(self, types):
+        self.types = list(types)
+        self.cuts = np.cumsum([0] + [t.dim for t in self.types])
+        self.periodic = np.concatenate([t.periodic for t in self.types]) if self.types else np.zeros(0, bool)
+
+    def encode(self, params) -> np.ndarray:
+        return np.concatenate([t.to_unit(q) for t, q in zip(self.types, params)]) if self.types else np.zeros(0)
+
+    def decode(self, u) -> list[np.ndarray]:
+        u = np.asarray(u, float)
+        return [t.from_unit(u[self.cuts[i]:self.cuts[i + 1]]) for i, t in enumerate(self.types)]
+
+
 @dataclass
 class DownwardCamera2D(SensorType):
     """Sec. VI-A: a camera hovering over a floor, looking straight down, s = [x, y, z, θ].
