@@ -54,7 +54,7 @@ optimiser:
   populations: 2
   recombine_every: 100
   # then one CMA-ES over all eight robots from CC's result (placement/polish.py): Alg. 1 moves one robot at a
-  # time, and where footprints meet two must move together (known map: 0.145 -> 0.119 on seed 0, BUILD_NOTES.md,
+  # time, and where footprints meet two must move together (known map, 25 runs: 0.131 -> 0.115, BUILD_NOTES.md,
   # "Session 6"); the closed loop does not polish
   polish_patience: 100
   polish_sigma: 0.005
