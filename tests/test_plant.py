@@ -284,10 +284,9 @@ def test_the_building_polish_improves_cc_and_keeps_robots_free_and_apart():
     assert 12000 <= r.evaluations <= 12000 + 13 * 8  # the budget is shared, checked once per generation
     from twin.placement.result import score_layout
     assert score_layout(problem.evaluator, r.sensors) == pytest.approx(r.npde)
-    apart = KeepApart(scenario)
-    for i, s in enumerate(r.sensors):
-        assert problem.checker.free(s.sensor_type.kind, s.params)
-        assert all(apart(s.sensor_type, s.params, o.sensor_type, o.params) for o in r.sensors[i + 1:])
+    from twin.placement.polish import close_pairs
+    assert all(problem.checker.free(s.sensor_type.kind, s.params) for s in r.sensors)
+    assert close_pairs([s.sensor_type for s in r.sensors], [s.params for s in r.sensors], KeepApart(scenario)) == 0
     # the no-overlap bound, with this layout among its candidates, is positive here (the museum's is 0) and
     # below both this layout and the programme's own choice
     from twin.pipeline3d import fleet_bound

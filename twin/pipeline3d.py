@@ -367,6 +367,7 @@ def fleet_bound(problem: Problem3D, *, candidates: int = 1000, seed: int = 0, la
     `layout_apart` (whether those keep apart), `lp_bound_npde` (the relaxation, for comparison), `optimal`,
     and the candidates' counts."""
     from .placement.bounds import CandidateProgramme
+    from .placement.polish import close_pairs
     apart = KeepApart(problem.scenario)
     pool = [(s.sensor_type, s.params) for layout in layouts for s in layout]
     programme = CandidateProgramme(problem.evaluator, problem.types, np.random.default_rng([seed, 11]), candidates,
@@ -377,6 +378,6 @@ def fleet_bound(problem: Problem3D, *, candidates: int = 1000, seed: int = 0, la
     layout = [PlacedSensor(t, q) for t, q in chosen]
     return {"bound_npde": out["bound"], "lp_bound_npde": lp["bound"], "optimal": out["optimal"],
             "layout_npde": score_layout(problem.evaluator, layout) if layout else 1.0,
-            "layout_apart": all(apart(a, qa, b, qb) for i, (a, qa) in enumerate(chosen) for b, qb in chosen[i + 1:]),
+            "layout_apart": close_pairs([t for t, _ in chosen], [q for _, q in chosen], apart) == 0,
             "layout": [(t.name, [round(float(v), 4) for v in q]) for t, q in chosen],
             "candidates": len(programme.poses), "keep_apart_groups": len(programme.groups)}

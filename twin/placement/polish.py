@@ -5,9 +5,10 @@ layout often needs both sensors to move together (one drone up while the other c
 species' step is accepted for that. Started at CC's incumbent with a small step, a CMA-ES over all sensors makes
 those moves (the building's known map: BUILD_NOTES.md, "Session 6"). pycma rather than the species' elitist
 (1+λ) rule, because its weighted recombination and full covariance learn the joint moves: from one building
-start the (1+λ) rule stalled at 0.138-0.141, where pycma reached 0.114-0.132 (BUILD_NOTES.md). The sensors keep their number and types. A candidate that
-collides (its type's `feasible`) or puts two robots too close (`apart`) is penalised and never taken, nor one
-that breaks constraint (6): the result is as feasible as the start.
+start the (1+λ) rule stalled at 0.138-0.141, where variants of this polish reached 0.114-0.132 (BUILD_NOTES.md,
+"How the polish was chosen"). The sensors keep their number and types. A candidate that collides (its type's
+`feasible`) or puts two robots too close (`apart`) is penalised and never taken, nor one that breaks constraint
+(6): the result is as feasible as the start.
 """
 from __future__ import annotations
 
@@ -36,13 +37,16 @@ class Polished:
     history: list[list[float]] = field(default_factory=list)
 
 
+def close_pairs(types, params, apart) -> int:
+    """How many pairs of the sensors (types[i], params[i]) break `apart` (CC's keep-apart hook)."""
+    return sum(not apart(types[i], params[i], types[j], params[j])
+               for i in range(len(params)) for j in range(i + 1, len(params)))
+
+
 def violations(types, params, apart=None) -> int:
     """How many sensors collide plus how many pairs stand too close: the polish's penalty counts them."""
     bad = sum(not t.feasible(q) for t, q in zip(types, params))
-    if apart is not None:
-        bad += sum(not apart(types[i], params[i], types[j], params[j])
-                   for i in range(len(params)) for j in range(i + 1, len(params)))
-    return bad
+    return bad + (close_pairs(types, params, apart) if apart is not None else 0)
 
 
 def polish_layout(evaluator: NPDEEvaluator, layout: list[PlacedSensor], *, apart=None, sigma0: float = 0.01,
@@ -59,12 +63,16 @@ def polish_layout(evaluator: NPDEEvaluator, layout: list[PlacedSensor], *, apart
 
     A run stops when `patience` generations (twice as many at its start, where the step first has to shrink
     for robots pressed against each other) improved the NPDE by less than `min_improvement` in all. Then
-    CMA-ES starts again from the best, `restarts` times: where one run ends depends much on its seed (0.114 to
-    0.132 from one building start). All stops once `max_evaluations` sensor densities were spent."""
+    CMA-ES starts again from the best, `restarts` times: where one run ends depends much on its seed and
+    settings (0.114 to 0.132 from one building start). All stops once `max_evaluations` sensor densities were spent."""
     joint = JointParams([s.sensor_type for s in layout])
     types, periodic = joint.types, joint.periodic
+
+    def densities(params) -> list[np.ndarray]:
+        return [evaluator.density(Sensor(t.camera, t.X_WC(q))) for t, q in zip(types, params)]
+
     best_q = [np.asarray(s.params, float).copy() for s in layout]
-    best_d = [evaluator.density(Sensor(t.camera, t.X_WC(q))) for t, q in zip(types, best_q)]
+    best_d = densities(best_q)
     best_f = evaluator.npde_of_densities(best_d)
     evaluations, generations, history = len(types), 0, [[len(types), best_f]]
     bounds = [[None if p else 0.0 for p in periodic], [None if p else 1.0 for p in periodic]]
@@ -90,7 +98,7 @@ def polish_layout(evaluator: NPDEEvaluator, layout: list[PlacedSensor], *, apart
                 if bad:
                     fitness.append(1.0 + 0.1 * bad)
                     continue
-                d = [evaluator.density(Sensor(t.camera, t.X_WC(q))) for t, q in zip(types, params)]
+                d = densities(params)
                 evaluations += len(d)
                 fitness.append(evaluator.npde_of_densities(d))
                 if fitness[-1] < best_f and (contribution_factor is None or satisfies_contribution_constraint(
