@@ -55,7 +55,9 @@ optimiser:
   recombine_every: 100
   # then one CMA-ES over all eight robots from CC's result (placement/polish.py): Alg. 1 moves one robot at a
   # time, and where footprints meet two must move together (known map, 25 runs: 0.131 -> 0.115, BUILD_NOTES.md,
-  # "Session 6"); the closed loop does not polish
+  # "Session 6"); the closed loop does not polish. Then the fill (polish_fill, on by default): CC often leaves a
+  # robot unused, its contribution under T_c; added where it helps most and polished with the others it often
+  # meets (6) (BUILD_NOTES.md, "Session 7")
   polish_patience: 100
   polish_sigma: 0.005
   polish_popsize: 28

@@ -279,9 +279,10 @@ def test_the_polish_takes_no_layout_that_breaks_constraint_6():
     ev = NPDEEvaluator(patches_region(PATCHES))
     t = sensor_type()
     off = [PlacedSensor(t, np.array([cx + 0.5, cy + 0.4, 1.5, 0.0])) for cx, cy in PATCHES]
-    # T_c = 2 / n: no layout has each sensor contribute twice its share, so nothing better may be taken
+    # T_c = 2 / n: no layout has each sensor contribute twice its share, the start included, so there is no
+    # result (inf), and the layout handed back is the start
     p = polish_layout(ev, off, sigma0=0.05, patience=10, contribution_factor=2.0, seed=0)
-    assert p.npde == pytest.approx(score_layout(ev, off))
+    assert p.npde == np.inf and p.evaluations > 10 * 3
     assert all(np.array_equal(a.params, b.params) for a, b in zip(p.layout, off))
 
 
@@ -311,7 +312,7 @@ def test_the_pipeline_polishes_only_when_asked_and_within_the_evaluation_budget(
     result = CooperativeCMA(ev, [sensor_type()], CCConfig(stop=StopCriteria(patience=10, max_evaluations=600)),
                             seed=0).run()
     o = SimpleNamespace(polish_patience=0, polish_sigma=0.05, polish_popsize=0, max_evaluations=None,
-                        fixed_n=False, contribution_factor=0.25)
+                        fixed_n=False, contribution_factor=0.25, polish_fill=True)
     assert polished(ev, result, o) is result  # patience 0: no polish (the paper)
     o.polish_patience = 10
     spent = SimpleNamespace(**{**vars(o), "max_evaluations": result.evaluations})
@@ -319,3 +320,95 @@ def test_the_pipeline_polishes_only_when_asked_and_within_the_evaluation_budget(
     capped = polished(ev, result, SimpleNamespace(**{**vars(o), "max_evaluations": result.evaluations + 300}))
     # the budget is checked between generations: pycma's 11 candidates of 3 sensors may follow the last check
     assert result.evaluations + 300 <= capped.evaluations <= result.evaluations + 300 + 11 * 3
+
+
+# --- filling the fleet after the polish (polish.filled_layout, polish.filled_result) ----------------------------
+
+def _over(t, patches):
+    return [PlacedSensor(t, np.array([cx, cy, 1.5, 0.0])) for cx, cy in patches]
+
+
+def test_the_fill_adds_an_unused_robot_where_it_lowers_the_npde_most():
+    from twin.placement.polish import filled_layout
+    ev = NPDEEvaluator(patches_region(PATCHES))
+    t = sensor_type(max_count=3)
+    two = _over(t, PATCHES[:2])
+    before = score_layout(ev, two)
+    filled, spent = filled_layout(ev, two, [t], rng=np.random.default_rng(0), per_type=300)
+    assert len(filled) == 3 and filled[:2] == two and spent == 300 + 2
+    new = filled[2].params
+    assert np.argmin([np.hypot(*(new[:2] - np.array(c))) for c in PATCHES]) == 2  # over the patch nobody sees
+    assert score_layout(ev, filled) < before - 0.05  # random candidates only (the 2D cameras do not aim)
+    # no room in the fleet: nothing to add, nothing spent
+    full = _over(sensor_type(max_count=2), PATCHES[:2])
+    assert filled_layout(ev, full, [full[0].sensor_type], rng=np.random.default_rng(0)) == (full, 0)
+    # the keep-apart rule holds the new robot too: 5 m apart in (x, y) leaves no place beside the other two
+    far = lambda ta, qa, tb, qb: np.hypot(*(np.asarray(qa)[:2] - np.asarray(qb)[:2])) >= 5.0
+    assert filled_layout(ev, two, [t], apart=far, rng=np.random.default_rng(0), per_type=300)[0] == two
+    # a covered region: no candidate lowers eq. (9), so none is added
+    three = _over(sensor_type(max_count=5), PATCHES)
+    assert score_layout(ev, three) == 0.0
+    assert len(filled_layout(ev, three, [three[0].sensor_type], rng=np.random.default_rng(0),
+                             per_type=100)[0]) == 3
+
+
+def test_a_polish_from_a_start_that_breaks_constraint_6_returns_only_a_layout_that_meets_it():
+    from twin.placement.polish import contribution_shortfall, polish_layout
+    ev = NPDEEvaluator(patches_region(PATCHES))
+    t = sensor_type()
+    # the third camera only grazes patch 2 (at y 2.7 instead of 4): it removes 3.5 % of the error, T_c is 8.3 %
+    short = _over(t, PATCHES[:2]) + [PlacedSensor(t, np.array([0.0, 2.7, 1.5, 0.0]))]
+    f0 = score_layout(ev, short)
+    c = [s.contribution for s in short]
+    assert min(c) < 0.25 / 3
+    assert contribution_shortfall(c, 0.25 / 3, f0) == pytest.approx((1 - f0) * (0.25 / 3 - min(c)))
+    p = polish_layout(ev, short, sigma0=0.05, patience=20, penalise_shortfall=True, seed=0)
+    assert p.npde < 0.01 and p.npde == pytest.approx(score_layout(ev, p.layout))
+    assert min(s.contribution for s in p.layout) >= 0.25 / 3  # the third went over patch 2
+    f = [h[1] for h in p.history]
+    assert f[0] == np.inf and all(b <= a for a, b in zip(f, f[1:]))
+
+
+def test_a_filled_result_uses_the_whole_fleet_and_does_not_depend_on_the_layouts_order():
+    from twin.placement.polish import filled_result, polished_result
+    ev = NPDEEvaluator(patches_region(PATCHES + [(2.0, 2.0)]))
+    t = sensor_type(max_count=4)
+    two = _over(t, PATCHES[:2])
+    result = dataclasses.replace(CooperativeCMA(ev, [t], CCConfig(stop=StopCriteria(patience=5)), seed=0).run(),
+                                 sensors=two, npde=score_layout(ev, two))
+    kw = dict(sigma0=0.05, patience=10, seed=0)
+    out = filled_result(ev, result, [t], fill_candidates=300, **kw)
+    assert len(out.sensors) == 4 and out.npde < 0.01 < result.npde
+    assert out.npde == pytest.approx(score_layout(ev, out.sensors))
+    assert min(s.contribution for s in out.sensors) >= 0.25 / 4  # constraint (6)
+    assert out.events[-1] == (result.iterations, "fill", 4, out.npde)
+    assert out.history[:len(result.history)] == result.history and out.history[-1][1] == out.npde
+    assert out.evaluations > result.evaluations + 300  # the candidates, then the polish
+    swapped = filled_result(ev, dataclasses.replace(result, sensors=two[::-1]), [t], fill_candidates=300, **kw)
+    assert _without_wall_time(swapped) == _without_wall_time(out)  # a result.json lists robots by name
+    # through polished_result: the polish, then the fill, both recorded; no fleet, no fill
+    both = polished_result(ev, result, fleet=[t], fill_candidates=300, **kw)
+    assert [e[1] for e in both.events[-2:]] == ["polish", "fill"] and both.npde < 0.01
+    assert polished_result(ev, result, **kw).events[-1][1] == "polish"
+    # a fixed n (no constraint 6) is never filled
+    fixed = polished_result(ev, result, fleet=[t], fill_candidates=300, contribution_factor=None, **kw)
+    assert fixed.events[-1][1] == "polish" and len(fixed.sensors) == 2
+
+
+def test_when_the_filled_polish_never_meets_constraint_6_its_weakest_robots_are_dropped():
+    from twin.placement.polish import filled_layout, filled_result
+    ev = NPDEEvaluator(patches_region(PATCHES))
+    t = sensor_type(max_count=4)
+    two = _over(t, PATCHES[:2])
+    result = dataclasses.replace(CooperativeCMA(ev, [t], CCConfig(stop=StopCriteria(patience=5)), seed=0).run(),
+                                 sensors=two, npde=score_layout(ev, two))
+    # the fill adds two (room for 4); with T_c = 0.3 / 4 the fourth's 7 % is too little, and 30 densities after
+    # the 300 candidates leave the polish no time to mend that
+    filled, _ = filled_layout(ev, two, [t], rng=np.random.default_rng([0, 23]), per_type=300)
+    score_layout(ev, filled)  # sets the contributions
+    assert len(filled) == 4 and min(s.contribution for s in filled) < 0.3 / 4
+    out = filled_result(ev, result, [t], fill_candidates=300, sigma0=0.05, patience=10, max_evaluations=332,
+                        contribution_factor=0.3, seed=0)
+    assert len(out.sensors) == 3 and out.npde < result.npde - 0.2
+    assert min(s.contribution for s in out.sensors) >= 0.3 / 3
+    assert out.npde == pytest.approx(score_layout(ev, out.sensors)) and out.history[-1] == [out.evaluations, out.npde]

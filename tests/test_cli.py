@@ -57,6 +57,8 @@ BAD = {
     "zero polish step": (with_(["optimiser", "polish_sigma"], 0.0), "optimiser.polish_sigma: must be > 0"),
     "polish population of one": (with_(["optimiser", "polish_popsize"], 1),
                                  "optimiser.polish_popsize: must be 0 (pycma's default) or >= 2"),
+    "polish fill not a yes or no": (with_(["optimiser", "polish_fill"], "maybe"),
+                                    "optimiser.polish_fill: expected true or false, got 'maybe'"),
 }
 
 

@@ -76,10 +76,11 @@ def cc_config(scenario: Scenario) -> CCConfig:
                     npde_tolerance=o.npde_tolerance, species_init=o.species_init, stop=stop_criteria(scenario))
 
 
-def polished(evaluator, result: PlacementResult, o, *, apart=None, seed: int = 0) -> PlacementResult:
+def polished(evaluator, result: PlacementResult, o, *, apart=None, fleet=(), seed: int = 0) -> PlacementResult:
     """CC's result, polished by one CMA-ES over all its sensors when the scenario asks for it
     (`optimiser.polish_patience`, `placement.polish`), within what is left of `optimiser.max_evaluations`; as it
-    is otherwise."""
+    is otherwise. With `fleet` (a 3D fleet's robot types) and `optimiser.polish_fill`, the robots left unused are
+    then added and all polished again (`polish.filled_layout`)."""
     if not o.polish_patience:
         return result
     left = None if o.max_evaluations is None else o.max_evaluations - result.evaluations  # one budget for both
@@ -87,7 +88,8 @@ def polished(evaluator, result: PlacementResult, o, *, apart=None, seed: int = 0
         return result
     return polished_result(evaluator, result, apart=apart, sigma0=o.polish_sigma, patience=o.polish_patience,
                            popsize=o.polish_popsize or None, max_evaluations=left,
-                           contribution_factor=None if o.fixed_n else o.contribution_factor, seed=seed)
+                           contribution_factor=None if o.fixed_n else o.contribution_factor,
+                           fleet=fleet if o.polish_fill else (), seed=seed)
 
 
 def run_algorithm(problem: Problem2D, *, algorithm: str, seed: int, n: int | None = None,

@@ -212,7 +212,7 @@ def run_placement3d(problem: Problem3D, *, algorithm: str, seed: int, on_iterati
         result = make_cc(problem.evaluator, problem.types, cc_config(s), populations=o.populations,
                          recombine_every=o.recombine_every, seed=seed, on_iteration=on_iteration,
                          apart=apart).run()
-        return polished(problem.evaluator, result, o, apart=apart, seed=seed)
+        return polished(problem.evaluator, result, o, apart=apart, fleet=problem.types, seed=seed)
     if algorithm == "glob":  # the whole fleet at once, fixed n
         fleet = [t for t in problem.types for _ in range(t.max_count)]
         return run_glob(problem.evaluator, fleet, seed=seed, sigma0=s.optimiser.sigma0, stop=stop_criteria(s))

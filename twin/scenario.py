@@ -74,6 +74,7 @@ class OptimiserSpec:
     #                           bring nothing better (0 = no polish, the paper)
     polish_sigma: float = 0.01  # that CMA-ES's initial step, fraction of each type's box
     polish_popsize: int = 0  # its population (0 = pycma's default, 4 + floor(3 ln N) for N parameters)
+    polish_fill: bool = True  # 3D: after the polish, add the robots the layout leaves unused and polish again
     patience: int = 50  # stop when the best has not improved over this many iterations
     max_evaluations: int | None = None  # stop after this many candidate evaluations
     target_npde: float | None = None  # stop when the best NPDE reaches this
