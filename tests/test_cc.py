@@ -395,20 +395,56 @@ def test_a_filled_result_uses_the_whole_fleet_and_does_not_depend_on_the_layouts
     assert fixed.events[-1][1] == "polish" and len(fixed.sensors) == 2
 
 
-def test_when_the_filled_polish_never_meets_constraint_6_its_weakest_robots_are_dropped():
-    from twin.placement.polish import filled_layout, filled_result
+def test_when_the_filled_polish_never_meets_constraint_6_its_weakest_robots_are_dropped(monkeypatch):
+    import twin.placement.polish as polish
     ev = NPDEEvaluator(patches_region(PATCHES))
     t = sensor_type(max_count=4)
     two = _over(t, PATCHES[:2])
     result = dataclasses.replace(CooperativeCMA(ev, [t], CCConfig(stop=StopCriteria(patience=5)), seed=0).run(),
                                  sensors=two, npde=score_layout(ev, two))
-    # the fill adds two (room for 4); with T_c = 0.3 / 4 the fourth's 7 % is too little, and 30 densities after
-    # the 300 candidates leave the polish no time to mend that
-    filled, _ = filled_layout(ev, two, [t], rng=np.random.default_rng([0, 23]), per_type=300)
-    score_layout(ev, filled)  # sets the contributions
-    assert len(filled) == 4 and min(s.contribution for s in filled) < 0.3 / 4
-    out = filled_result(ev, result, [t], fill_candidates=300, sigma0=0.05, patience=10, max_evaluations=332,
-                        contribution_factor=0.3, seed=0)
-    assert len(out.sensors) == 3 and out.npde < result.npde - 0.2
-    assert min(s.contribution for s in out.sensors) >= 0.3 / 3
-    assert out.npde == pytest.approx(score_layout(ev, out.sensors)) and out.history[-1] == [out.evaluations, out.npde]
+    # a polish that met (6) nowhere, whose best regardless of (6) has a fourth robot over patch 0 again
+    best = [np.array([cx, cy, 1.5, 0.0]) for cx, cy in PATCHES + [PATCHES[0]]]
+    seen = []
+
+    def no_layout_meets_6(evaluator, layout, **kwargs):
+        seen.append(kwargs["penalise_shortfall"])
+        return polish.Polished(layout, np.inf, 7, 1, [[4, np.inf], [7, np.inf]], best)
+    monkeypatch.setattr(polish, "polish_layout", no_layout_meets_6)
+    before = ev.density_evaluations
+    out = polish.filled_result(ev, result, [t], fill_candidates=50, sigma0=0.05, patience=10, seed=0)
+    assert seen == [True]
+    assert len(out.sensors) == 3 and out.npde == 0.0  # the twin over patch 0 went, as Alg. 1 would drop it
+    assert min(s.contribution for s in out.sensors) >= 0.25 / 3
+    assert out.events[-1] == (result.iterations, "fill", 3, 0.0) and out.history[-1] == [out.evaluations, 0.0]
+    assert out.evaluations - result.evaluations == ev.density_evaluations - before + 7  # the fake's 7 too
+    # and when dropping does not beat the start, the start stays
+    best[:] = [np.array([0.0, 0.0, 1.5, 0.0])] * 4
+    kept = polish.filled_result(ev, result, [t], fill_candidates=50, sigma0=0.05, patience=10, seed=0)
+    assert kept.npde == result.npde and len(kept.sensors) == 2
+
+
+def test_the_fill_stays_within_the_evaluation_budget_and_runs_only_when_the_scenario_asks():
+    from types import SimpleNamespace
+    from twin.pipeline import polished
+    from twin.placement.polish import polished_result
+    ev = NPDEEvaluator(patches_region(PATCHES + [(2.0, 2.0)]))
+    t = sensor_type(max_count=4)
+    two = _over(t, PATCHES[:2])
+    result = dataclasses.replace(CooperativeCMA(ev, [t], CCConfig(stop=StopCriteria(patience=5)), seed=0).run(),
+                                 sensors=two, npde=score_layout(ev, two))
+    for cap in (400, 2000, 4000):
+        before = ev.density_evaluations
+        out = polished_result(ev, result, fleet=[t], fill_candidates=1000, sigma0=0.05, patience=10,
+                              max_evaluations=cap, seed=0)
+        real = ev.density_evaluations - before
+        assert out.evaluations - result.evaluations == real  # every density counted
+        assert real <= cap + 4 * 13  # checked once per generation: one more of pycma's 13 candidates of 4
+        # 400: the first polish spends it all; then the fill's candidates get at most half of what is left
+        assert [e[1] for e in out.events[-2:]] == (["best", "polish"] if cap == 400 else ["polish", "fill"])
+    assert len(out.sensors) == 4 and out.npde < 0.05 < result.npde
+    o = SimpleNamespace(polish_patience=10, polish_sigma=0.05, polish_popsize=0, max_evaluations=None,
+                        fixed_n=False, contribution_factor=0.25, polish_fill=False)
+    assert [e[1] for e in polished(ev, result, o, fleet=[t]).events[-1:]] == ["polish"]
+    o.polish_fill = True
+    filled = polished(ev, result, o, fleet=[t])
+    assert [e[1] for e in filled.events[-2:]] == ["polish", "fill"] and len(filled.sensors) == 4

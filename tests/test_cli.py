@@ -57,6 +57,8 @@ BAD = {
     "zero polish step": (with_(["optimiser", "polish_sigma"], 0.0), "optimiser.polish_sigma: must be > 0"),
     "polish population of one": (with_(["optimiser", "polish_popsize"], 1),
                                  "optimiser.polish_popsize: must be 0 (pycma's default) or >= 2"),
+    "contribution factor above 1": (with_(["optimiser", "contribution_factor"], 1.5),
+                                    "optimiser.contribution_factor: must lie in [0, 1] (T_c = factor / n), got 1.5"),
     "polish fill not a yes or no": (with_(["optimiser", "polish_fill"], "maybe"),
                                     "optimiser.polish_fill: expected true or false, got 'maybe'"),
 }

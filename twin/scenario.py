@@ -155,6 +155,8 @@ def validate(s: Scenario, *, file) -> None:
     need(o.offspring >= 1, "optimiser.offspring", "must be >= 1")
     need(o.populations >= 1, "optimiser.populations", "must be >= 1")
     need(o.recombine_every >= 0, "optimiser.recombine_every", "must be >= 0 (0 = never)")
+    need(0 <= o.contribution_factor <= 1, "optimiser.contribution_factor",
+         f"must lie in [0, 1] (T_c = factor / n), got {o.contribution_factor}")
     need(o.polish_patience >= 0, "optimiser.polish_patience", "must be >= 0 (0 = no polish)")
     need(o.polish_sigma > 0, "optimiser.polish_sigma", "must be > 0")
     need(o.polish_popsize == 0 or o.polish_popsize >= 2, "optimiser.polish_popsize",

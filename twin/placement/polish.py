@@ -13,7 +13,7 @@ start the (1+λ) rule stalled at 0.138-0.141, where variants of this polish reac
 Then the fill (`filled_result`): Alg. 1 drops a robot that contributes less than T_c and may stop before it
 finds that robot a place again, so the fleet's unused robots are added where they lower eq. (9) most and the
 whole layout is polished again, steered back into (6) by a penalty on its shortfall. On the building's known
-map this took 11 of the 15 seven-robot layouts of 25 runs to eight (BUILD_NOTES.md, "Session 7").
+map this took 13 of the 15 seven-robot layouts of 25 runs to eight (BUILD_NOTES.md, "Session 7").
 """
 from __future__ import annotations
 
@@ -81,9 +81,11 @@ def polish_layout(evaluator: NPDEEvaluator, layout: list[PlacedSensor], *, apart
     CMA-ES starts again from the best, `restarts` times: where one run ends depends much on its seed and
     settings (0.114 to 0.132 from one building start). All stops once `max_evaluations` sensor densities were spent.
 
-    A start that breaks (6) is not a result: the polish then returns the first layout that meets it, or `npde`
-    inf if none did. `penalise_shortfall` adds 2 x `contribution_shortfall` to what pycma sees, so that it
-    climbs back into (6) (a robot just inserted by `filled_layout` contributes too little at first)."""
+    A start that breaks (6) is not a result: the polish then returns the best layout that meets it, or `npde`
+    inf if none did; until one does, restarts go from the best candidate pycma saw. `penalise_shortfall` adds
+    2 x `contribution_shortfall` to what pycma sees, so that it climbs back into (6) (a robot just inserted by
+    `filled_layout` contributes too little at first); collisions then cost 3 + 0.1 x violations, above any
+    penalised layout (T_c <= 1 / n)."""
     joint = JointParams([s.sensor_type for s in layout])
     types, periodic = joint.types, joint.periodic
 
@@ -99,6 +101,8 @@ def polish_layout(evaluator: NPDEEvaluator, layout: list[PlacedSensor], *, apart
     best_f = evaluator.npde_of_densities(best_d) if not types or meets_6(best_d) else math.inf
     evaluations, generations, history = len(types), 0, [[len(types), best_f]]
     free_f, free_q = evaluator.npde_of_densities(best_d) if types else math.inf, best_q
+    seen_f, seen_q = math.inf, best_q  # the best fitness pycma saw: where restarts go while nothing meets (6)
+    collision = 3.0 if penalise_shortfall else 1.0
     bounds = [[None if p else 0.0 for p in periodic], [None if p else 1.0 for p in periodic]]
     rng = np.random.default_rng([seed, 17])
 
@@ -108,7 +112,7 @@ def polish_layout(evaluator: NPDEEvaluator, layout: list[PlacedSensor], *, apart
     for _ in range(1 + restarts if types else 0):
         if spent():
             break
-        x0 = joint.encode(best_q)
+        x0 = joint.encode(best_q if best_f < math.inf else seen_q)
         x0 = np.where(periodic, np.mod(x0, 1.0), np.clip(x0, 0.0, 1.0))  # pycma refuses a start outside its box
         opts = {"bounds": bounds, "seed": int(rng.integers(1, 2**31 - 1)), "verbose": -9}
         es = cma.CMAEvolutionStrategy(x0, sigma0, opts | ({"popsize": popsize} if popsize else {}))
@@ -120,7 +124,7 @@ def polish_layout(evaluator: NPDEEvaluator, layout: list[PlacedSensor], *, apart
                 params = joint.decode(np.where(periodic, np.mod(u, 1.0), u))
                 bad = violations(types, params, apart)
                 if bad:
-                    fitness.append(1.0 + 0.1 * bad)
+                    fitness.append(collision + 0.1 * bad)
                     continue
                 d = densities(params)
                 evaluations += len(d)
@@ -131,6 +135,8 @@ def polish_layout(evaluator: NPDEEvaluator, layout: list[PlacedSensor], *, apart
                     free_f, free_q = f, params
                 if penalise_shortfall and contribution_factor is not None:
                     f += 2.0 * contribution_shortfall(evaluator.contributions(d), contribution_factor / len(d), f)
+                if f < seen_f:
+                    seen_f, seen_q = f, params
                 fitness.append(f)
             es.tell(candidates, fitness)
             generations += 1
@@ -145,17 +151,21 @@ def polish_layout(evaluator: NPDEEvaluator, layout: list[PlacedSensor], *, apart
 
 
 def filled_layout(evaluator: NPDEEvaluator, layout: list[PlacedSensor], fleet, *, apart=None,
-                  rng: np.random.Generator, per_type: int = 1000) -> tuple[list[PlacedSensor], int]:
+                  rng: np.random.Generator, per_type: int = 1000,
+                  max_evaluations: int | None = None) -> tuple[list[PlacedSensor], int]:
     """Beyond the paper: the fleet's unused robots added to `layout`, one at a time, each at whichever of
     `per_type` candidate poses per type with room (`bounds.candidate_poses`: aimed at samples as CC's species
     start, or free) lowers eq. (9) most while standing free and apart from the others; it stops when no
     candidate lowers it. Alg. 1 drops a robot whose contribution is below T_c (constraint 6) and may not find
-    it a place again before its stop rule; once the others are polished there is often room. Returns the
-    layout and the sensor densities it cost."""
+    it a place again before its stop rule; once the others are polished there is often room. Types are
+    matched by identity (CC's own objects). With `max_evaluations`, the candidates are fewer so that they and
+    the layout's densities fit in it. Returns the layout and the sensor densities it cost."""
     room = {id(t): t.max_count - sum(s.sensor_type is t for s in layout) for t in fleet}
     types = [t for t in fleet if room[id(t)] > 0]
     out = list(layout)
-    if not types:
+    if max_evaluations is not None and types:
+        per_type = min(per_type, (max_evaluations - len(layout)) // len(types))
+    if not types or per_type < 1:
         return out, 0
     poses = [(t, q) for t, q in candidate_poses(types, evaluator.region, rng, per_type) if t.feasible(q)]
     dens = [evaluator.density(Sensor(t.camera, t.X_WC(q))) for t, q in poses]
@@ -213,13 +223,15 @@ def filled_result(evaluator: NPDEEvaluator, result: PlacementResult, fleet, *, f
     (6) and is better. An event (iterations, "fill", sensors, NPDE) records the step; evaluations, history and
     wall time go on, and `max_evaluations` caps the step's densities."""
     t0 = time.perf_counter()
-    fleet = list(fleet)
+    order = {id(t): i for i, t in enumerate(fleet)}
     # one order whatever CC's species' (a result.json lists robots by name): the step is a function of the layout
-    start = sorted(result.sensors, key=lambda s: (fleet.index(s.sensor_type), tuple(np.asarray(s.params, float))))
-    filled, spent = filled_layout(evaluator, start, fleet, apart=kwargs.get("apart"),
-                                  rng=np.random.default_rng([kwargs.get("seed", 0), 23]), per_type=fill_candidates)
-    npde, sensors, evaluations, history = result.npde, start, result.evaluations + spent, list(result.history)
+    start = sorted(result.sensors, key=lambda s: (order.get(id(s.sensor_type), len(order)),
+                                                  tuple(np.asarray(s.params, float))))
     cap = kwargs.get("max_evaluations")
+    filled, spent = filled_layout(evaluator, start, fleet, apart=kwargs.get("apart"),
+                                  rng=np.random.default_rng([kwargs.get("seed", 0), 23]), per_type=fill_candidates,
+                                  max_evaluations=None if cap is None else cap // 2)  # half for the polish
+    npde, sensors, evaluations, history = result.npde, start, result.evaluations + spent, list(result.history)
     left = None if cap is None else cap - spent
     if len(filled) > len(sensors) and (left is None or left > 0):
         q = polish_layout(evaluator, filled, **{**kwargs, "max_evaluations": left, "penalise_shortfall": True})
@@ -229,10 +241,11 @@ def filled_result(evaluator: NPDEEvaluator, result: PlacementResult, fleet, *, f
             npde, sensors = q.npde, q.layout
         elif (factor := kwargs.get("contribution_factor", 0.25)) is not None:
             # no better layout met (6): its best without (6), the weakest dropped as Alg. 1 drops them
+            before = evaluator.density_evaluations
             kept = satisfy_contribution_constraint(
                 evaluator, [PlacedSensor(s.sensor_type, p) for s, p in zip(q.layout, q.unconstrained)], factor)
             f_kept = score_layout(evaluator, kept)
-            evaluations += len(kept)
+            evaluations += evaluator.density_evaluations - before
             if f_kept < npde:
                 npde, sensors = f_kept, kept
                 history.append([evaluations, npde])
