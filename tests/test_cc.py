@@ -203,6 +203,25 @@ def test_recombination_joins_the_good_poses_of_two_runs_and_keeps_them_apart():
     assert all(KeepXYApart()(None, a, None, b) for i, a in enumerate(qs) for b in qs[i + 1:])
 
 
+def test_the_recombination_has_no_wall_clock_stop_that_load_could_reach(monkeypatch):
+    # a programme stopped by the clock returns whatever HiGHS had then, which depends on the machine's load,
+    # and a seeded run would not repeat: it is solved to the gap, with a long limit as a safety net only
+    import twin.placement.bounds as bounds
+    from twin.placement.recombine import recombined_layout
+    seen = []
+
+    def milp(*args, **kwargs):
+        seen.append(kwargs["options"])
+        return real(*args, **kwargs)
+    real = bounds.milp
+    monkeypatch.setattr(bounds, "milp", milp)
+    ev = NPDEEvaluator(patches_region(PATCHES))
+    t = sensor_type(max_count=3)
+    runs = [recombined_layout(ev, [t], [], rng=np.random.default_rng(0), per_type=60) for _ in range(2)]
+    assert [o["time_limit"] for o in seen] == [600.0, 600.0] and all(o["mip_rel_gap"] == 1e-3 for o in seen)
+    assert [list(s.params) for s in runs[0][0]] == [list(s.params) for s in runs[1][0]]
+
+
 def test_islands_recombine_by_replacing_the_worst_island_only_with_a_better_fleet():
     ev = NPDEEvaluator(patches_region(PATCHES + [(2.0, 2.0)]))
     cc = IslandCC(ev, [sensor_type()], CCConfig(stop=StopCriteria(patience=1000)), populations=2, seed=0)

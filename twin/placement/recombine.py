@@ -33,11 +33,13 @@ def satisfy_contribution_constraint(evaluator: NPDEEvaluator, layout: list[Place
 
 def recombined_layout(evaluator: NPDEEvaluator, sensor_types: Sequence, pool, *, rng: np.random.Generator,
                       per_type: int = 300, apart=None, contribution_factor: float = 0.25,
-                      time_limit: float = 30.0) -> tuple[list[PlacedSensor], int]:
+                      time_limit: float = 600.0) -> tuple[list[PlacedSensor], int]:
     """The best fleet of the `pool` ((type, params) pairs) and `per_type` aimed candidates per type, within each
-    type's `max_count`, as the no-overlap programme chooses it (stopped after `time_limit` s with its best
-    solution). `apart` (CC's hook, optional) gives the programme its groups (`conflict_groups`) and keeps the
-    chosen robots apart (`kept_apart`); then constraint (6). Returns (layout, density evaluations spent)."""
+    type's `max_count`, as the no-overlap programme chooses it (to HiGHS's 0.1 % gap; `time_limit` s is only a
+    safety net: a wall-clock stop depends on the machine's load, and a seeded run must repeat; the building's
+    programmes take 2-15 s, at the root node). `apart` (CC's hook, optional) gives the programme its groups
+    (`conflict_groups`) and keeps the chosen robots apart (`kept_apart`); then constraint (6). Returns (layout,
+    density evaluations spent)."""
     programme = CandidateProgramme(evaluator, sensor_types, rng, per_type, pool, apart)
     out = programme.solve(time_limit=time_limit)
     layout = [PlacedSensor(t, np.asarray(q, float).copy()) for t, q in out["chosen"]]
