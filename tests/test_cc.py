@@ -347,6 +347,17 @@ def _over(t, patches):
     return [PlacedSensor(t, np.array([cx, cy, 1.5, 0.0])) for cx, cy in patches]
 
 
+def _two_of_four(patches):
+    """A region of `patches`, a fleet of 4 cameras, and a CC result whose layout is two cameras over the first
+    two patches (so the fill has room for two more)."""
+    ev = NPDEEvaluator(patches_region(patches))
+    t = sensor_type(max_count=4)
+    two = _over(t, patches[:2])
+    result = dataclasses.replace(CooperativeCMA(ev, [t], CCConfig(stop=StopCriteria(patience=5)), seed=0).run(),
+                                 sensors=two, npde=score_layout(ev, two))
+    return ev, t, two, result
+
+
 def test_the_fill_adds_an_unused_robot_where_it_lowers_the_npde_most():
     from twin.placement.polish import filled_layout
     ev = NPDEEvaluator(patches_region(PATCHES))
@@ -390,11 +401,7 @@ def test_a_polish_from_a_start_that_breaks_constraint_6_returns_only_a_layout_th
 
 def test_a_filled_result_uses_the_whole_fleet_and_does_not_depend_on_the_layouts_order():
     from twin.placement.polish import filled_result, polished_result
-    ev = NPDEEvaluator(patches_region(PATCHES + [(2.0, 2.0)]))
-    t = sensor_type(max_count=4)
-    two = _over(t, PATCHES[:2])
-    result = dataclasses.replace(CooperativeCMA(ev, [t], CCConfig(stop=StopCriteria(patience=5)), seed=0).run(),
-                                 sensors=two, npde=score_layout(ev, two))
+    ev, t, two, result = _two_of_four(PATCHES + [(2.0, 2.0)])
     kw = dict(sigma0=0.05, patience=10, seed=0)
     out = filled_result(ev, result, [t], fill_candidates=300, **kw)
     assert len(out.sensors) == 4 and out.npde < 0.01 < result.npde
@@ -416,11 +423,7 @@ def test_a_filled_result_uses_the_whole_fleet_and_does_not_depend_on_the_layouts
 
 def test_when_the_filled_polish_never_meets_constraint_6_its_weakest_robots_are_dropped(monkeypatch):
     import twin.placement.polish as polish
-    ev = NPDEEvaluator(patches_region(PATCHES))
-    t = sensor_type(max_count=4)
-    two = _over(t, PATCHES[:2])
-    result = dataclasses.replace(CooperativeCMA(ev, [t], CCConfig(stop=StopCriteria(patience=5)), seed=0).run(),
-                                 sensors=two, npde=score_layout(ev, two))
+    ev, t, two, result = _two_of_four(PATCHES)
     # a polish that met (6) nowhere, whose best regardless of (6) has a fourth robot over patch 0 again
     best = [np.array([cx, cy, 1.5, 0.0]) for cx, cy in PATCHES + [PATCHES[0]]]
     seen = []
@@ -446,11 +449,7 @@ def test_the_fill_stays_within_the_evaluation_budget_and_runs_only_when_the_scen
     from types import SimpleNamespace
     from twin.pipeline import polished
     from twin.placement.polish import polished_result
-    ev = NPDEEvaluator(patches_region(PATCHES + [(2.0, 2.0)]))
-    t = sensor_type(max_count=4)
-    two = _over(t, PATCHES[:2])
-    result = dataclasses.replace(CooperativeCMA(ev, [t], CCConfig(stop=StopCriteria(patience=5)), seed=0).run(),
-                                 sensors=two, npde=score_layout(ev, two))
+    ev, t, two, result = _two_of_four(PATCHES + [(2.0, 2.0)])
     for cap in (400, 2000, 4000):
         before = ev.density_evaluations
         out = polished_result(ev, result, fleet=[t], fill_candidates=1000, sigma0=0.05, patience=10,
