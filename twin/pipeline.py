@@ -80,7 +80,7 @@ def polished(evaluator, result: PlacementResult, o, *, apart=None, fleet=(), see
     """CC's result, polished by one CMA-ES over all its sensors when the scenario asks for it
     (`optimiser.polish_patience`, `placement.polish`), within what is left of `optimiser.max_evaluations`; as it
     is otherwise. With `fleet` (a 3D fleet's robot types) and `optimiser.polish_fill`, the robots left unused are
-    then added and all polished again (`polish.filled_layout`)."""
+    then added and all polished again (`polish.filled_result`)."""
     if not o.polish_patience:
         return result
     left = None if o.max_evaluations is None else o.max_evaluations - result.evaluations  # one budget for both

@@ -92,15 +92,17 @@ def polish_layout(evaluator: NPDEEvaluator, layout: list[PlacedSensor], *, apart
     def densities(params) -> list[np.ndarray]:
         return [evaluator.density(Sensor(t.camera, t.X_WC(q))) for t, q in zip(types, params)]
 
-    def meets_6(d) -> bool:
+    def meets_6(contributions) -> bool:
         return contribution_factor is None or satisfies_contribution_constraint(
-            evaluator.contributions(d), contribution_factor / len(d))
+            contributions, contribution_factor / len(contributions))
 
     best_q = [np.asarray(s.params, float).copy() for s in layout]
     best_d = densities(best_q)
-    best_f = evaluator.npde_of_densities(best_d) if not types or meets_6(best_d) else math.inf
+    start_f = evaluator.npde_of_densities(best_d)
+    free_f, free_q = (start_f if types else math.inf), best_q  # the best that fits, (6) or not
+    best_f = start_f if not types or contribution_factor is None or meets_6(evaluator.contributions(best_d)) \
+        else math.inf
     evaluations, generations, history = len(types), 0, [[len(types), best_f]]
-    free_f, free_q = evaluator.npde_of_densities(best_d) if types else math.inf, best_q
     seen_f, seen_q = math.inf, best_q  # the best fitness pycma saw: where restarts go while nothing meets (6)
     collision = 3.0 if penalise_shortfall else 1.0
     bounds = [[None if p else 0.0 for p in periodic], [None if p else 1.0 for p in periodic]]
@@ -129,12 +131,15 @@ def polish_layout(evaluator: NPDEEvaluator, layout: list[PlacedSensor], *, apart
                 d = densities(params)
                 evaluations += len(d)
                 f = evaluator.npde_of_densities(d)
-                if f < best_f and meets_6(d):
+                shortfall = penalise_shortfall and contribution_factor is not None
+                c = evaluator.contributions(d) if shortfall or (f < best_f and contribution_factor is not None) \
+                    else None  # eq. (11) once: it costs n combinations
+                if f < best_f and meets_6(c):
                     best_f, best_q, best_d = f, params, d
                 if f < free_f:
                     free_f, free_q = f, params
-                if penalise_shortfall and contribution_factor is not None:
-                    f += 2.0 * contribution_shortfall(evaluator.contributions(d), contribution_factor / len(d), f)
+                if shortfall:
+                    f += 2.0 * contribution_shortfall(c, contribution_factor / len(d), f)
                 if f < seen_f:
                     seen_f, seen_q = f, params
                 fitness.append(f)
@@ -167,7 +172,7 @@ def filled_layout(evaluator: NPDEEvaluator, layout: list[PlacedSensor], fleet, *
         per_type = min(per_type, (max_evaluations - len(layout)) // len(types))
     if not types or per_type < 1:
         return out, 0
-    poses = [(t, q) for t, q in candidate_poses(types, evaluator.region, rng, per_type) if t.feasible(q)]
+    poses = candidate_poses(types, evaluator.region, rng, per_type)  # free poses only
     dens = [evaluator.density(Sensor(t.camera, t.X_WC(q))) for t, q in poses]
     out_d = [evaluator.density(s.as_sensor()) for s in out]
     spent, f = len(dens) + len(out_d), evaluator.npde_of_densities(out_d)
@@ -201,12 +206,9 @@ def polished_result(evaluator: NPDEEvaluator, result: PlacementResult, *, fleet=
     p = polish_layout(evaluator, result.sensors, **kwargs)
     better = p.npde < result.npde
     npde = p.npde if better else result.npde
-    history = list(result.history) + [[result.evaluations + e, min(f, result.npde, 1.0)] for e, f in p.history[1:]]
-    out = dataclasses.replace(
-        result, npde=npde, sensors=p.layout if better else result.sensors,
-        evaluations=result.evaluations + p.evaluations, history=history,
-        wall_time_s=result.wall_time_s + time.perf_counter() - t0,
-        events=list(result.events) + [(result.iterations, "polish", len(result.sensors), npde)])
+    history = list(result.history) + _went_on(result.evaluations, result.npde, p)
+    out = _continued(result, t0, "polish", npde=npde, sensors=p.layout if better else result.sensors,
+                     evaluations=result.evaluations + p.evaluations, history=history)
     cap = kwargs.get("max_evaluations")
     left = None if cap is None else cap - p.evaluations
     if fleet and kwargs.get("contribution_factor", 0.25) is not None and (left is None or left > 0):
@@ -235,7 +237,7 @@ def filled_result(evaluator: NPDEEvaluator, result: PlacementResult, fleet, *, f
     left = None if cap is None else cap - spent
     if len(filled) > len(sensors) and (left is None or left > 0):
         q = polish_layout(evaluator, filled, **{**kwargs, "max_evaluations": left, "penalise_shortfall": True})
-        history += [[evaluations + e, min(f, npde, 1.0)] for e, f in q.history[1:]]
+        history += _went_on(evaluations, npde, q)
         evaluations += q.evaluations
         if q.npde < npde:
             npde, sensors = q.npde, q.layout
@@ -249,7 +251,19 @@ def filled_result(evaluator: NPDEEvaluator, result: PlacementResult, fleet, *, f
             if f_kept < npde:
                 npde, sensors = f_kept, kept
                 history.append([evaluations, npde])
+    return _continued(result, t0, "fill", npde=npde, sensors=sensors, evaluations=evaluations, history=history)
+
+
+def _went_on(evaluations: int, incumbent: float, p: Polished) -> list[list[float]]:
+    """A polish's history after its start, as a result's: counted on from `evaluations`, never above the
+    `incumbent` it had to beat (nor 1, where the polish had nothing that met (6) yet)."""
+    return [[evaluations + e, min(f, incumbent, 1.0)] for e, f in p.history[1:]]
+
+
+def _continued(result: PlacementResult, t0: float, step: str, *, npde, sensors, evaluations, history):
+    """`result` gone on by one post-step (`step`: "polish" or "fill") begun at perf_counter `t0`: its event is
+    (iterations, step, sensors, NPDE after it)."""
     return dataclasses.replace(
         result, npde=npde, sensors=sensors, evaluations=evaluations, history=history,
         wall_time_s=result.wall_time_s + time.perf_counter() - t0,
-        events=list(result.events) + [(result.iterations, "fill", len(sensors), npde)])
+        events=list(result.events) + [(result.iterations, step, len(sensors), npde)])
