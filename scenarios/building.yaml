@@ -58,6 +58,10 @@ optimiser:
   # "Session 6"); the closed loop does not polish. Then the fill (polish_fill, on by default): CC often leaves a
   # robot unused, its contribution under T_c; added where it helps most and polished with the others it often
   # meets (6) (BUILD_NOTES.md, "Session 7")
+  # Then the re-seat of the ground robots (placement/reseat.py): the aerial four stand alike in every run, the
+  # runs differ in where the ground four stand, and the worst hold a local optimum the polish does not leave
+  # (BUILD_NOTES.md, "Session 8")
+  polish_reseat: [ground]
   polish_patience: 100
   polish_sigma: 0.005
   polish_popsize: 28

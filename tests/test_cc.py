@@ -331,7 +331,7 @@ def test_the_pipeline_polishes_only_when_asked_and_within_the_evaluation_budget(
     result = CooperativeCMA(ev, [sensor_type()], CCConfig(stop=StopCriteria(patience=10, max_evaluations=600)),
                             seed=0).run()
     o = SimpleNamespace(polish_patience=0, polish_sigma=0.05, polish_popsize=0, max_evaluations=None,
-                        fixed_n=False, contribution_factor=0.25, polish_fill=True)
+                        fixed_n=False, contribution_factor=0.25, polish_fill=True, polish_reseat=[])
     assert polished(ev, result, o) is result  # patience 0: no polish (the paper)
     o.polish_patience = 10
     spent = SimpleNamespace(**{**vars(o), "max_evaluations": result.evaluations})
@@ -461,8 +461,98 @@ def test_the_fill_stays_within_the_evaluation_budget_and_runs_only_when_the_scen
         assert [e[1] for e in out.events[-2:]] == (["best", "polish"] if cap == 400 else ["polish", "fill"])
     assert len(out.sensors) == 4 and out.npde < 0.05 < result.npde
     o = SimpleNamespace(polish_patience=10, polish_sigma=0.05, polish_popsize=0, max_evaluations=None,
-                        fixed_n=False, contribution_factor=0.25, polish_fill=False)
+                        fixed_n=False, contribution_factor=0.25, polish_fill=False, polish_reseat=[])
     assert [e[1] for e in polished(ev, result, o, fleet=[t]).events[-1:]] == ["polish"]
     o.polish_fill = True
     filled = polished(ev, result, o, fleet=[t])
     assert [e[1] for e in filled.events[-2:]] == ["polish", "fill"] and len(filled.sensors) == 4
+
+
+# --- the re-seat (reseat.improved_alone, reseat.reseated_start, reseat.reseated_result) ---------------------------
+
+def _held_and_crowded():
+    """Three patches; a camera of kind "aerial" over patch 0 and two of kind "ground" (a type of its own, two
+    in the fleet) both over patch 1, so patch 2 is unseen and the second ground camera adds nothing."""
+    ev = NPDEEvaluator(patches_region(PATCHES))
+    air, ground = sensor_type(max_count=1), dataclasses.replace(sensor_type(max_count=2), kind="ground")
+    layout = [PlacedSensor(air, np.array([*PATCHES[0], 1.5, 0.0])),
+              PlacedSensor(ground, np.array([*PATCHES[1], 1.5, 0.0])),
+              PlacedSensor(ground, np.array([PATCHES[1][0] - 0.2, PATCHES[1][1], 1.5, 0.0]))]
+    result = dataclasses.replace(CooperativeCMA(ev, [air], CCConfig(stop=StopCriteria(patience=5)), seed=0).run(),
+                                 sensors=layout, npde=score_layout(ev, layout))
+    return ev, air, ground, layout, result
+
+
+def test_a_candidate_improved_alone_lowers_the_npde_and_only_where_it_fits():
+    from twin.placement.cost import Sensor
+    from twin.placement.reseat import improved_alone
+    ev, air, ground, layout, _ = _held_and_crowded()
+    held = [ev.density(s.as_sensor()) for s in layout[:1]]
+    q0 = np.array([PATCHES[1][0] - 0.7, PATCHES[1][1] + 0.5, 1.5, 0.0])  # off patch 1's corner
+
+    def f(q):
+        return ev.npde_of_densities(held + [ev.density(Sensor(ground.camera, ground.X_WC(q)))])
+    before = ev.density_evaluations
+    q, spent = improved_alone(ev, ground, q0, held, lambda q: True, evaluations=120, sigma0=0.05, seed=1)
+    # at most the budget and one start (pycma stops on its own rules too, flat fitness among them)
+    assert spent == ev.density_evaluations - before and 1 < spent <= 1 + 126
+    assert f(q) < f(q0) - 0.1
+    # a rule that keeps it left of where it started: it never returns a pose beyond it
+    left = improved_alone(ev, ground, q0, held, lambda q: q[0] <= q0[0], evaluations=120, sigma0=0.05, seed=1)[0]
+    assert left[0] <= q0[0] and f(left) <= f(q0)
+    # nothing fits: the start comes back
+    assert np.array_equal(improved_alone(ev, ground, q0, held, lambda q: False, evaluations=30, seed=1)[0], q0)
+
+
+def test_the_reseat_holds_the_other_kinds_and_seats_its_kind_over_what_they_leave():
+    from twin.placement.reseat import reseated_start
+    ev, air, ground, layout, result = _held_and_crowded()
+    before = ev.density_evaluations
+    start, spent = reseated_start(ev, layout, [air, ground], "ground", rng=np.random.default_rng(0), per_type=100,
+                                  local_evaluations=30)
+    assert spent == ev.density_evaluations - before
+    assert start[0] is layout[0]  # the aerial camera is held as it is
+    seated = [s for s in start if s.sensor_type is ground]
+    assert len(seated) == 2
+    nearest = sorted(int(np.argmin([np.hypot(*(s.params[:2] - np.array(c))) for c in PATCHES])) for s in seated)
+    assert nearest == [1, 2]  # one over each patch the held camera leaves
+    assert score_layout(ev, start) < result.npde - 0.15  # patch 2's third, mostly (not yet polished)
+    # a kind without a type in the fleet: nothing to seat, nothing spent
+    assert reseated_start(ev, layout, [air], "ground", rng=np.random.default_rng(0)) == (layout, 0)
+    # the keep-apart rule holds the seated robots: 3 m apart in x, with the held camera at x = 0 and the box
+    # ending at x = 4.5, leaves room for one, over patch 1 (x = 4); patch 2 (x = 0) is out of reach
+    far = lambda ta, qa, tb, qb: abs(qa[0] - qb[0]) >= 3.0
+    kept, _ = reseated_start(ev, layout, [air, ground], "ground", apart=far, rng=np.random.default_rng(0),
+                             per_type=100, local_evaluations=30)
+    assert all(far(None, a.params, None, b.params) for i, a in enumerate(kept) for b in kept[i + 1:])
+    assert [int(np.argmin([np.hypot(*(s.params[:2] - np.array(c))) for c in PATCHES]))
+            for s in kept if s.sensor_type is ground] == [1]
+
+
+def test_a_reseated_result_goes_on_meets_constraint_6_and_is_seeded():
+    from types import SimpleNamespace
+    from twin.pipeline import polished
+    from twin.placement.reseat import reseated_result
+    ev, air, ground, layout, result = _held_and_crowded()
+    kw = dict(sigma0=0.05, patience=10, seed=0, reseat_candidates=100, local_evaluations=30)
+    before = ev.density_evaluations
+    out = reseated_result(ev, result, [air, ground], ["ground"], **kw)
+    assert out.evaluations - result.evaluations == ev.density_evaluations - before  # every density counted
+    assert out.npde < 0.01 < result.npde and out.npde == pytest.approx(score_layout(ev, out.sensors))
+    assert min(s.contribution for s in out.sensors) >= 0.25 / len(out.sensors)  # constraint (6)
+    assert out.events[-1] == (result.iterations, "reseat", len(out.sensors), out.npde)
+    assert out.history[:len(result.history)] == result.history and out.history[-1][1] == out.npde
+    assert _without_wall_time(reseated_result(ev, result, [air, ground], ["ground"], **kw)) == \
+        _without_wall_time(out)
+    # a layout the re-seat cannot better stays, with its event
+    good = reseated_result(ev, out, [air, ground], ["ground"], **kw)
+    assert good.npde == out.npde and good.sensors == out.sensors and good.events[-1][1] == "reseat"
+    # a budget: the step spends about what it is given (checked once per polish generation)
+    capped = reseated_result(ev, result, [air, ground], ["ground"], **{**kw, "max_evaluations": 3000})
+    assert capped.evaluations - result.evaluations <= 3000 + 11 * 3
+    # the pipeline runs it after the polish and the fill, when the scenario lists the kind
+    o = SimpleNamespace(polish_patience=10, polish_sigma=0.05, polish_popsize=0, max_evaluations=None,
+                        fixed_n=False, contribution_factor=0.25, polish_fill=True, polish_reseat=[])
+    assert [e[1] for e in polished(ev, result, o, fleet=[air, ground]).events].count("reseat") == 0
+    o.polish_reseat = ["ground"]
+    assert [e[1] for e in polished(ev, result, o, fleet=[air, ground]).events][-1] == "reseat"

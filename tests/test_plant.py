@@ -310,3 +310,19 @@ def test_the_building_polish_improves_cc_and_keeps_robots_free_and_apart():
     assert close_pairs([s.sensor_type for s in f.sensors], [s.params for s in f.sensors], KeepApart(scenario)) == 0
     assert min(s.contribution for s in f.sensors) >= 0.25 / len(f.sensors)
     assert f.npde == pytest.approx(score_layout(problem.evaluator, f.sensors))
+    # the re-seat (reseat.reseated_start): the ground robots seated afresh, the aerial ones held as they are; the
+    # seated ones free of the debris, apart from the others, within the fleet, and the whole not worse than CC's
+    from twin.placement.reseat import reseated_result, reseated_start
+    start, spent = reseated_start(problem.evaluator, r.sensors, problem.types, "ground", apart=KeepApart(scenario),
+                                  rng=np.random.default_rng(0), per_type=20, local_evaluations=12)
+    held = [s for s in r.sensors if s.sensor_type.kind == "aerial"]
+    assert spent > 2 * 20 and [s for s in start if s.sensor_type.kind == "aerial"] == held  # the same objects
+    assert any(s.sensor_type.kind == "ground" for s in start)
+    assert all(problem.checker.free(s.sensor_type.kind, s.params) for s in start)
+    assert close_pairs([s.sensor_type for s in start], [s.params for s in start], KeepApart(scenario)) == 0
+    assert all(sum(s.sensor_type is t for s in start) <= t.max_count for t in problem.types)
+    g = reseated_result(problem.evaluator, r, problem.types, ["ground"], reseat_candidates=20, local_evaluations=12,
+                        apart=KeepApart(scenario), sigma0=0.005, patience=5, max_evaluations=3000, seed=0)
+    assert g.events[-1][:2] == (r.iterations, "reseat") and g.npde <= r.npde
+    assert g.npde == pytest.approx(score_layout(problem.evaluator, g.sensors))
+    assert min(s.contribution for s in g.sensors) >= 0.25 / len(g.sensors)

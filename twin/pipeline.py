@@ -21,6 +21,7 @@ from .placement.dgc import DGCModel, area_per_pixel_cost, run_dgc
 from .placement.glob import run_glob
 from .placement.greedy import run_greedy
 from .placement.polish import polished_result
+from .placement.reseat import reseated_result
 from .placement.polygon2d import CoverageLimit, polygon_region, sensor_lower_bound, single_camera_limit
 from .placement.result import PlacedSensor, PlacementResult, score_layout
 from .placement.species import DownwardCamera2D
@@ -80,16 +81,20 @@ def polished(evaluator, result: PlacementResult, o, *, apart=None, fleet=(), see
     """CC's result, polished by one CMA-ES over all its sensors when the scenario asks for it
     (`optimiser.polish_patience`, `placement.polish`), within what is left of `optimiser.max_evaluations`; as it
     is otherwise. With `fleet` (a 3D fleet's robot types) and `optimiser.polish_fill`, the robots left unused are
-    then added and all polished again (`polish.filled_result`)."""
+    then added and all polished again (`polish.filled_result`); with `optimiser.polish_reseat`, each kind listed
+    is then seated afresh and all polished again (`reseat.reseated_result`)."""
     if not o.polish_patience:
         return result
     left = None if o.max_evaluations is None else o.max_evaluations - result.evaluations  # one budget for both
     if left is not None and left <= 0:
         return result
-    return polished_result(evaluator, result, apart=apart, sigma0=o.polish_sigma, patience=o.polish_patience,
-                           popsize=o.polish_popsize or None, max_evaluations=left,
-                           contribution_factor=None if o.fixed_n else o.contribution_factor,
-                           fleet=fleet if o.polish_fill else (), seed=seed)
+    kwargs = dict(apart=apart, sigma0=o.polish_sigma, patience=o.polish_patience, popsize=o.polish_popsize or None,
+                  contribution_factor=None if o.fixed_n else o.contribution_factor, seed=seed)
+    out = polished_result(evaluator, result, max_evaluations=left, fleet=fleet if o.polish_fill else (), **kwargs)
+    left = None if left is None else left - (out.evaluations - result.evaluations)
+    if fleet and o.polish_reseat and not o.fixed_n and (left is None or left > 0):
+        out = reseated_result(evaluator, out, fleet, o.polish_reseat, max_evaluations=left, **kwargs)
+    return out
 
 
 def run_algorithm(problem: Problem2D, *, algorithm: str, seed: int, n: int | None = None,

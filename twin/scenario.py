@@ -75,6 +75,8 @@ class OptimiserSpec:
     polish_sigma: float = 0.01  # that CMA-ES's initial step, fraction of each type's box
     polish_popsize: int = 0  # its population (0 = pycma's default, 4 + floor(3 ln N) for N parameters)
     polish_fill: bool = True  # 3D: after the polish, add the robots the layout leaves unused and polish again
+    polish_reseat: list[str] = field(default_factory=list)  # 3D: then seat these robot kinds afresh, one kind
+    #                           at a time, the others held, and polish again (placement/reseat.py; [] = none)
     patience: int = 50  # stop when the best has not improved over this many iterations
     max_evaluations: int | None = None  # stop after this many candidate evaluations
     target_npde: float | None = None  # stop when the best NPDE reaches this
@@ -161,6 +163,8 @@ def validate(s: Scenario, *, file) -> None:
     need(o.polish_sigma > 0, "optimiser.polish_sigma", "must be > 0")
     need(o.polish_popsize == 0 or o.polish_popsize >= 2, "optimiser.polish_popsize",
          f"must be 0 (pycma's default) or >= 2, got {o.polish_popsize}")
+    need(all(k in ("ground", "aerial") for k in o.polish_reseat) and len(set(o.polish_reseat)) == len(o.polish_reseat),
+         "optimiser.polish_reseat", f"must list distinct robot kinds ('ground', 'aerial'), got {o.polish_reseat!r}")
     need(o.patience >= 1, "optimiser.patience", "must be >= 1")
     need(o.combination in ("max", "pnorm"), "optimiser.combination", f"must be 'max' or 'pnorm', got {o.combination!r}")
     need(o.p >= 1, "optimiser.p", "must be >= 1")

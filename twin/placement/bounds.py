@@ -103,6 +103,21 @@ def ball_groups(p: np.ndarray, distance: float, step: float = 0.125) -> list[np.
     return groups  # groups inside others are redundant rows; HiGHS' presolve drops them
 
 
+def fleet_rows(type_of: np.ndarray, counts: np.ndarray, groups, K: int, extra: int):
+    """The fleet's rows of a programme over candidates x (K) followed by `extra` other variables: Σ_{k of type t}
+    x_k <= n_t, and Σ_{k in g} x_k <= 1 for every keep-apart group g. Returns (matrix, upper limits)."""
+    type_of = np.asarray(type_of, int)
+    rows = [sp.csr_matrix((np.ones(K), (type_of, np.arange(K))), shape=(len(counts), K))]
+    limits = [np.asarray(counts, float)]
+    if len(groups):
+        r = np.concatenate([np.full(len(g), j) for j, g in enumerate(groups)])
+        c = np.concatenate(groups)
+        rows.append(sp.csr_matrix((np.ones(len(c)), (r, c)), shape=(len(groups), K)))
+        limits.append(np.ones(len(groups)))
+    left = sp.vstack(rows)
+    return sp.hstack([left, sp.csr_matrix((left.shape[0], extra))]).tocsr(), np.concatenate(limits)
+
+
 def no_overlap_bound(scores, type_of: np.ndarray, counts: np.ndarray, weights: np.ndarray | None = None, *,
                      groups=(), integer: bool = True, time_limit: float = 120.0) -> dict:
     """The programme above: `scores` (K, m) (dense or sparse) a_ki of K candidates, `type_of` (K,) each candidate's
@@ -116,19 +131,9 @@ def no_overlap_bound(scores, type_of: np.ndarray, counts: np.ndarray, weights: n
     K, m = A.shape
     w = np.ones(m) if weights is None else np.asarray(weights, float)
     w = w / w.sum()
-    type_of = np.asarray(type_of, int)
-    counts = np.asarray(counts, float)
-    # variables [x (K), z (m)]; rows: z_i - Σ_k a_ki x_k <= 0, Σ_{k in t} x_k <= n_t, Σ_{k in group} x_k <= 1
-    rows = [sp.hstack([-A.T, sp.identity(m)])]
-    limits = [np.zeros(m), counts]
-    rows.append(sp.hstack([sp.csr_matrix((np.ones(K), (type_of, np.arange(K))), shape=(len(counts), K)),
-                           sp.csr_matrix((len(counts), m))]))
-    if len(groups):
-        r = np.concatenate([np.full(len(g), j) for j, g in enumerate(groups)])
-        c = np.concatenate(groups)
-        rows.append(sp.hstack([sp.csr_matrix((np.ones(len(c)), (r, c)), shape=(len(groups), K)),
-                               sp.csr_matrix((len(groups), m))]))
-        limits.append(np.ones(len(groups)))
+    # variables [x (K), z (m)]; rows: z_i - Σ_k a_ki x_k <= 0, then the fleet's (fleet_rows)
+    fleet, fleet_limits = fleet_rows(type_of, counts, groups, K, m)
+    rows, limits = [sp.hstack([-A.T, sp.identity(m)]), fleet], [np.zeros(m), fleet_limits]
     res = milp(np.concatenate([np.zeros(K), -w]),
                constraints=LinearConstraint(sp.vstack(rows).tocsc(), -np.inf, np.concatenate(limits)),
                integrality=np.concatenate([np.full(K, 1 if integer else 0), np.zeros(m)]), bounds=Bounds(0.0, 1.0),
@@ -144,3 +149,36 @@ def no_overlap_bound(scores, type_of: np.ndarray, counts: np.ndarray, weights: n
     x = res.x[:K] if res.x is not None else np.zeros(K)
     value = 1.0 + res.fun if res.x is not None else 1.0
     return {"bound": float(max(0.0, 1.0 + lower)), "value": float(max(0.0, value)), "x": x, "optimal": optimal}
+
+
+def assignment_programme(gains, type_of: np.ndarray, counts: np.ndarray, weights: np.ndarray | None = None, *,
+                         groups=(), time_limit: float = 600.0) -> dict:
+    """Eq. (8) exactly, over candidates: which of K candidates (within the fleet's counts and keep-apart groups)
+    maximise Σ_i w_i max_k g_ki x_k, with `gains` (K, m) (dense or sparse) what candidate k alone adds to sample
+    i's score. A sample takes its best chosen candidate (y_ki, one per nonzero gain, the assignment of
+    facility location), so overlapping footprints count once, where `no_overlap_bound` adds them:
+
+        max Σ_ki w_i g_ki y_ki   s.t.  Σ_k y_ki <= 1,  y_ki <= x_k,  fleet rows (`fleet_rows`),  x binary.
+
+    With a fixed part of the network scoring b_i, g_ki = max(0, a_ki - b_i) makes the objective its eq. (9)
+    exactly under f_c = max (the gains of a p-norm are not additive; it is then a model). HiGHS to a 0.1 % gap;
+    `time_limit` s is only a safety net. Returns `x` (K,), `value` (the covered share of the weights, the gains'
+    part) and `optimal`."""
+    C = sp.coo_matrix(gains)
+    K, m = C.shape
+    keep = C.data > 0
+    row, col, g = C.row[keep], C.col[keep], C.data[keep]
+    Y = len(g)
+    w = np.ones(m) if weights is None else np.asarray(weights, float)
+    w = w / w.sum()
+    # variables [x (K), y (Y)]: Σ_k y_ki <= 1 per sample, y_ki - x_k <= 0, then the fleet's rows
+    one = sp.hstack([sp.csr_matrix((m, K)), sp.csr_matrix((np.ones(Y), (col, np.arange(Y))), shape=(m, Y))])
+    link = sp.hstack([sp.csr_matrix((-np.ones(Y), (np.arange(Y), row)), shape=(Y, K)), sp.identity(Y)])
+    fleet, fleet_limits = fleet_rows(type_of, counts, groups, K, Y)
+    res = milp(np.concatenate([np.zeros(K), -w[col] * g]),
+               constraints=LinearConstraint(sp.vstack([one, link, fleet]).tocsc(), -np.inf,
+                                            np.concatenate([np.ones(m), np.zeros(Y), fleet_limits])),
+               integrality=np.concatenate([np.ones(K), np.zeros(Y)]), bounds=Bounds(0.0, 1.0),
+               options={"time_limit": time_limit, "mip_rel_gap": 1e-3})
+    x = res.x[:K] if res.x is not None else np.zeros(K)
+    return {"x": x, "value": float(-res.fun) if res.x is not None else 0.0, "optimal": res.status == 0}

@@ -206,8 +206,8 @@ def polished_result(evaluator: NPDEEvaluator, result: PlacementResult, *, fleet=
     p = polish_layout(evaluator, result.sensors, **kwargs)
     better = p.npde < result.npde
     npde = p.npde if better else result.npde
-    history = list(result.history) + _went_on(result.evaluations, result.npde, p)
-    out = _continued(result, t0, "polish", npde=npde, sensors=p.layout if better else result.sensors,
+    history = list(result.history) + went_on(result.evaluations, result.npde, p)
+    out = continued(result, t0, "polish", npde=npde, sensors=p.layout if better else result.sensors,
                      evaluations=result.evaluations + p.evaluations, history=history)
     cap = kwargs.get("max_evaluations")
     left = None if cap is None else cap - p.evaluations
@@ -237,7 +237,7 @@ def filled_result(evaluator: NPDEEvaluator, result: PlacementResult, fleet, *, f
     left = None if cap is None else cap - spent
     if len(filled) > len(sensors) and (left is None or left > 0):
         q = polish_layout(evaluator, filled, **{**kwargs, "max_evaluations": left, "penalise_shortfall": True})
-        history += _went_on(evaluations, npde, q)
+        history += went_on(evaluations, npde, q)
         evaluations += q.evaluations
         if q.npde < npde:
             npde, sensors = q.npde, q.layout
@@ -251,16 +251,16 @@ def filled_result(evaluator: NPDEEvaluator, result: PlacementResult, fleet, *, f
             if f_kept < npde:
                 npde, sensors = f_kept, kept
                 history.append([evaluations, npde])
-    return _continued(result, t0, "fill", npde=npde, sensors=sensors, evaluations=evaluations, history=history)
+    return continued(result, t0, "fill", npde=npde, sensors=sensors, evaluations=evaluations, history=history)
 
 
-def _went_on(evaluations: int, incumbent: float, p: Polished) -> list[list[float]]:
+def went_on(evaluations: int, incumbent: float, p: Polished) -> list[list[float]]:
     """A polish's history after its start, as a result's: counted on from `evaluations`, never above the
     `incumbent` it had to beat (nor 1, where the polish had nothing that met (6) yet)."""
     return [[evaluations + e, min(f, incumbent, 1.0)] for e, f in p.history[1:]]
 
 
-def _continued(result: PlacementResult, t0: float, step: str, *, npde, sensors, evaluations, history):
+def continued(result: PlacementResult, t0: float, step: str, *, npde, sensors, evaluations, history):
     """`result` gone on by one post-step (`step`: "polish" or "fill") begun at perf_counter `t0`: its event is
     (iterations, step, sensors, NPDE after it)."""
     return dataclasses.replace(
