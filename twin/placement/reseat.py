@@ -60,13 +60,16 @@ def improved_alone(evaluator: NPDEEvaluator, sensor_type, q, held_densities, fit
 
 
 def reseated_start(evaluator: NPDEEvaluator, layout: list[PlacedSensor], fleet, kind: str, *, apart=None,
-                   rng: np.random.Generator, per_type: int = 300,
-                   local_evaluations: int = 60) -> tuple[list[PlacedSensor], int]:
+                   rng: np.random.Generator, per_type: int = 300, local_evaluations: int = 60,
+                   rounds: int = 3, round_evaluations: int = 200) -> tuple[list[PlacedSensor], int]:
     """`layout` with its robots of `kind` seated afresh: the others held, `per_type` candidates per type of that
     kind in `fleet` (aimed as CC's species start, or free), each `improved_alone`, then the best of them as the
     assignment programme (eq. 8 exactly, the held robots' scores as the baseline) chooses within each type's
     `max_count` and `apart`'s groups; `recombine.kept_apart` for the close pairs the groups miss (a seat it pushes
-    into a held robot goes). The held robots stay as they are. Returns (the start, densities spent); `layout` as
+    into a held robot goes). Then `rounds` turns in which each seated robot is improved alone against all the
+    others (`round_evaluations` densities, a larger first step): a seat was chosen for what it adds beside the
+    held robots, and where two seats' footprints meet one must turn (on the building the start's eq. (9)
+    falls by 0.014-0.022 in these turns, BUILD_NOTES.md "Session 8"). The held robots stay as they are. Returns (the start, densities spent); `layout` as
     it is (the same list) if the kind has no type or no candidate fits."""
     held = [s for s in layout if s.sensor_type.kind != kind]
     types = [t for t in fleet if t.kind == kind]
@@ -100,6 +103,19 @@ def reseated_start(evaluator: NPDEEvaluator, layout: list[PlacedSensor], fleet, 
     if apart is not None and chosen:  # the close pairs the groups miss; the held robots stay as they are
         spent += len(chosen)  # kept_apart scores them
         chosen = [s for s in kept_apart(evaluator, chosen, apart) if fits_for(s.sensor_type)(s.params)]
+    # each seat was improved against the held robots only; now against the other seats too, in turns
+    chosen_d = [evaluator.density(s.as_sensor()) for s in chosen] if rounds else []
+    spent += len(chosen_d)
+    for _ in range(rounds):
+        for i, s in enumerate(chosen):
+            others, t = held + chosen[:i] + chosen[i + 1:], s.sensor_type
+            q, n = improved_alone(
+                evaluator, t, s.params, held_d + chosen_d[:i] + chosen_d[i + 1:],
+                lambda q: t.feasible(q) and (apart is None or all(apart(t, q, o.sensor_type, o.params)
+                                                                  for o in others)),
+                evaluations=round_evaluations, sigma0=0.02, seed=int(rng.integers(1, 2**31 - 1)))
+            chosen[i], chosen_d[i] = PlacedSensor(t, q), evaluator.density(Sensor(t.camera, t.X_WC(q)))
+            spent += n + 1
     return held + chosen, spent
 
 
