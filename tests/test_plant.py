@@ -316,7 +316,7 @@ def test_the_building_polish_improves_cc_and_keeps_robots_free_and_apart():
     start, spent = reseated_start(problem.evaluator, r.sensors, problem.types, "ground", apart=KeepApart(scenario),
                                   rng=np.random.default_rng(0), per_type=20, local_evaluations=12)
     held = [s for s in r.sensors if s.sensor_type.kind == "aerial"]
-    assert spent > 2 * 20 and [s for s in start if s.sensor_type.kind == "aerial"] == held  # the same objects
+    assert spent > 2 * 20 and sorted(map(id, held)) == sorted(id(s) for s in start if s.sensor_type.kind == "aerial")
     assert any(s.sensor_type.kind == "ground" for s in start)
     assert all(problem.checker.free(s.sensor_type.kind, s.params) for s in start)
     assert close_pairs([s.sensor_type for s in start], [s.params for s in start], KeepApart(scenario)) == 0

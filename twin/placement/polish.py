@@ -64,6 +64,14 @@ def contribution_shortfall(contributions, threshold: float, npde: float) -> floa
     return (1.0 - npde) * float(sum(max(0.0, threshold - c) for c in contributions))
 
 
+def canonical_order(sensors, fleet) -> list[PlacedSensor]:
+    """`sensors` by their type's place in `fleet`, then by parameters: one order whatever CC's species' (a
+    result.json lists robots by name), so that a step after CC (the polish's pycma is not invariant to the
+    order) is a function of the layout."""
+    order = {id(t): i for i, t in enumerate(fleet)}
+    return sorted(sensors, key=lambda s: (order.get(id(s.sensor_type), len(order)), tuple(np.asarray(s.params, float))))
+
+
 def polish_layout(evaluator: NPDEEvaluator, layout: list[PlacedSensor], *, apart=None, sigma0: float = 0.01,
                   patience: int = 100, min_improvement: float = 1e-4, max_evaluations: int | None = None,
                   contribution_factor: float | None = 0.25, restarts: int = 3, popsize: int | None = None,
@@ -225,10 +233,7 @@ def filled_result(evaluator: NPDEEvaluator, result: PlacementResult, fleet, *, f
     (6) and is better. An event (iterations, "fill", sensors, NPDE) records the step; evaluations, history and
     wall time go on, and `max_evaluations` caps the step's densities."""
     t0 = time.perf_counter()
-    order = {id(t): i for i, t in enumerate(fleet)}
-    # one order whatever CC's species' (a result.json lists robots by name): the step is a function of the layout
-    start = sorted(result.sensors, key=lambda s: (order.get(id(s.sensor_type), len(order)),
-                                                  tuple(np.asarray(s.params, float))))
+    start = canonical_order(result.sensors, fleet)
     cap = kwargs.get("max_evaluations")
     filled, spent = filled_layout(evaluator, start, fleet, apart=kwargs.get("apart"),
                                   rng=np.random.default_rng([kwargs.get("seed", 0), 23]), per_type=fill_candidates,

@@ -18,7 +18,7 @@ import numpy as np
 
 from .bounds import assignment_programme, candidate_poses, sample_scores
 from .cost import NPDEEvaluator, Sensor
-from .polish import continued, polish_layout, went_on
+from .polish import canonical_order, continued, polish_layout, went_on
 from .recombine import kept_apart
 from .result import PlacedSensor, PlacementResult
 from .species import JointParams
@@ -69,9 +69,10 @@ def reseated_start(evaluator: NPDEEvaluator, layout: list[PlacedSensor], fleet, 
     into a held robot goes). Then `rounds` turns in which each seated robot is improved alone against all the
     others (`round_evaluations` densities, a larger first step): a seat was chosen for what it adds beside the
     held robots, and where two seats' footprints meet one must turn (on the building the start's eq. (9)
-    falls by 0.014-0.022 in these turns, BUILD_NOTES.md "Session 8"). The held robots stay as they are. Returns (the start, densities spent); `layout` as
-    it is (the same list) if the kind has no type or no candidate fits."""
-    held = [s for s in layout if s.sensor_type.kind != kind]
+    falls by 0.014-0.022 in these turns, BUILD_NOTES.md "Session 8"). The held robots stay as they are, first
+    and in `polish.canonical_order`. Returns (the start, densities spent); `layout` as it is (the same list) if
+    the kind has no type or no candidate fits."""
+    held = canonical_order([s for s in layout if s.sensor_type.kind != kind], fleet)  # the polish's order
     types = [t for t in fleet if t.kind == kind]
     if not types or per_type < 1:
         return layout, 0
