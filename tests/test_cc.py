@@ -556,3 +556,22 @@ def test_a_reseated_result_goes_on_meets_constraint_6_and_is_seeded():
     assert [e[1] for e in polished(ev, result, o, fleet=[air, ground]).events].count("reseat") == 0
     o.polish_reseat = ["ground"]
     assert [e[1] for e in polished(ev, result, o, fleet=[air, ground]).events][-1] == "reseat"
+
+
+def test_a_reseated_result_does_not_depend_on_the_layouts_order():
+    from twin.placement.reseat import reseated_result
+    patches = PATCHES + [(2.0, 2.0)]
+    ev = NPDEEvaluator(patches_region(patches))
+    air, ground = sensor_type(max_count=2), dataclasses.replace(sensor_type(max_count=2), kind="ground")
+    # two held cameras (over patches 0 and 3), two ground ones crowded over patch 1
+    layout = [PlacedSensor(air, np.array([*patches[0], 1.5, 0.0])), PlacedSensor(air, np.array([*patches[3], 1.5, 0.0])),
+              PlacedSensor(ground, np.array([*patches[1], 1.5, 0.0])),
+              PlacedSensor(ground, np.array([patches[1][0] - 0.2, patches[1][1], 1.5, 0.0]))]
+    result = dataclasses.replace(CooperativeCMA(ev, [air], CCConfig(stop=StopCriteria(patience=5)), seed=0).run(),
+                                 sensors=layout, npde=score_layout(ev, layout))
+    kw = dict(sigma0=0.05, patience=5, seed=0, reseat_candidates=50, local_evaluations=30)
+    out = reseated_result(ev, result, [air, ground], ["ground"], **kw)
+    assert out.npde < result.npde - 0.1  # patch 2 found
+    for order in (layout[::-1], [layout[1], layout[0], layout[3], layout[2]]):
+        again = reseated_result(ev, dataclasses.replace(result, sensors=order), [air, ground], ["ground"], **kw)
+        assert _without_wall_time(again) == _without_wall_time(out)  # a result.json lists robots by name
