@@ -122,14 +122,14 @@ def test_the_assignment_programme_counts_overlaps_once_where_the_no_overlap_boun
     assert np.flatnonzero(additive["x"] > 0.5).tolist() == [0, 1] and additive["value"] == pytest.approx(0.0)
     exact = assignment_programme(gains, [0, 0, 0], [2])
     chosen = np.flatnonzero(exact["x"] > 0.5).tolist()
-    assert chosen in ([0, 2], [1, 2]) and exact["value"] == pytest.approx((0.9 + 0.5) / 2) and exact["optimal"]
+    assert chosen in ([0, 2], [1, 2]) and exact["covered"] == pytest.approx((0.9 + 0.5) / 2) and exact["optimal"]
     # the value is eq. (9)'s covered share under eq. (8): the max over the chosen, per sample
-    assert exact["value"] == pytest.approx(gains[chosen].max(axis=0).mean())
+    assert exact["covered"] == pytest.approx(gains[chosen].max(axis=0).mean())
     # keep-apart groups and per-type counts hold
     apart = assignment_programme(gains, [0, 0, 0], [2], groups=[np.array([0, 2]), np.array([1, 2])])
-    assert np.flatnonzero(apart["x"] > 0.5).tolist() == [0, 1] and apart["value"] == pytest.approx(0.5)
+    assert np.flatnonzero(apart["x"] > 0.5).tolist() == [0, 1] and apart["covered"] == pytest.approx(0.5)
     typed = assignment_programme(gains, [0, 0, 1], [1, 0])
-    assert np.flatnonzero(typed["x"] > 0.5).size == 1 and typed["value"] == pytest.approx(0.5)
+    assert np.flatnonzero(typed["x"] > 0.5).size == 1 and typed["covered"] == pytest.approx(0.5)
     # weights: the first sample counts three times
     heavy = assignment_programme(gains, [0, 0, 0], [1], weights=np.array([3.0, 1.0]))
-    assert np.flatnonzero(heavy["x"] > 0.5).tolist() == [2] and heavy["value"] == pytest.approx(0.9 * 3 / 4)
+    assert np.flatnonzero(heavy["x"] > 0.5).tolist() == [2] and heavy["covered"] == pytest.approx(0.9 * 3 / 4)

@@ -548,8 +548,10 @@ def test_a_reseated_result_goes_on_meets_constraint_6_and_is_seeded():
     good = reseated_result(ev, out, [air, ground], ["ground"], **kw)
     assert good.npde == out.npde and good.sensors == out.sensors and good.events[-1][1] == "reseat"
     # a budget: the step spends about what it is given (checked once per polish generation)
-    capped = reseated_result(ev, result, [air, ground], ["ground"], **{**kw, "max_evaluations": 3000})
-    assert capped.evaluations - result.evaluations <= 3000 + 11 * 3
+    for cap in (300, 1000, 3000):  # the turns and the held robots are within it too
+        before = ev.density_evaluations
+        capped = reseated_result(ev, result, [air, ground], ["ground"], **{**kw, "max_evaluations": cap})
+        assert capped.evaluations - result.evaluations == ev.density_evaluations - before <= cap + 11 * 3
     # the pipeline runs it after the polish and the fill, when the scenario lists the kind
     o = SimpleNamespace(polish_patience=10, polish_sigma=0.05, polish_popsize=0, max_evaluations=None,
                         fixed_n=False, contribution_factor=0.25, polish_fill=True, polish_reseat=[])

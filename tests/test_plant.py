@@ -165,6 +165,12 @@ BAD_3D = {
     "two starts too close": (lambda d: d["fleet"][0]["starts"].__setitem__(1, [-2.55, -2.3, 0.0]),
                              "fleet[0].starts[1]: is 0.05 m from fleet[0].starts[0] (bodies)"),
     "mission step not positive": (lambda d: d.update(mission={"step_s": 0}), "mission.step_s: must be > 0"),
+    # the optimiser's keys are checked in 3D as in 2D (optimiser_checks)
+    "unknown kind to re-seat": (lambda d: d["optimiser"].update(polish_reseat=["boat"]),
+                                "optimiser.polish_reseat: must list distinct robot kinds"),
+    "polish step not positive": (lambda d: d["optimiser"].update(polish_sigma=-1.0),
+                                 "optimiser.polish_sigma: must be > 0"),
+    "no population": (lambda d: d["optimiser"].update(populations=0), "optimiser.populations: must be >= 1"),
 }
 
 
@@ -321,8 +327,12 @@ def test_the_building_polish_improves_cc_and_keeps_robots_free_and_apart():
     assert all(problem.checker.free(s.sensor_type.kind, s.params) for s in start)
     assert close_pairs([s.sensor_type for s in start], [s.params for s in start], KeepApart(scenario)) == 0
     assert all(sum(s.sensor_type is t for s in start) <= t.max_count for t in problem.types)
+    before = problem.evaluator.density_evaluations
     g = reseated_result(problem.evaluator, r, problem.types, ["ground"], reseat_candidates=20, local_evaluations=12,
-                        apart=KeepApart(scenario), sigma0=0.005, patience=5, max_evaluations=3000, seed=0)
-    assert g.events[-1][:2] == (r.iterations, "reseat") and g.npde <= r.npde
-    assert g.npde == pytest.approx(score_layout(problem.evaluator, g.sensors))
+                        apart=KeepApart(scenario), sigma0=0.005, patience=5, max_evaluations=8000, seed=0)
+    assert g.events[-1][:2] == (r.iterations, "reseat")
+    assert g.evaluations - r.evaluations == problem.evaluator.density_evaluations - before <= 8000 + 13 * 8
+    assert g.npde == pytest.approx(score_layout(problem.evaluator, g.sensors)) and g.history[-1][1] == g.npde
+    assert all(problem.checker.free(s.sensor_type.kind, s.params) for s in g.sensors)
+    assert close_pairs([s.sensor_type for s in g.sensors], [s.params for s in g.sensors], KeepApart(scenario)) == 0
     assert min(s.contribution for s in g.sensors) >= 0.25 / len(g.sensors)

@@ -149,6 +149,11 @@ def validate(s: Scenario, *, file) -> None:
     need(s.sensors.max_count >= 1, "sensors.max_count", "must be >= 1")
     o = s.optimiser
     need(o.algorithm in ALGORITHMS, "optimiser.algorithm", f"must be one of {', '.join(ALGORITHMS)}, got {o.algorithm!r}")
+    optimiser_checks(o, need)
+
+
+def optimiser_checks(o: OptimiserSpec, need) -> None:
+    """The optimiser's checks that 2D and 3D scenarios share (each checks its own `algorithm`)."""
     need(o.n >= 1, "optimiser.n", f"must be >= 1, got {o.n}")
     need(o.sigma0 > 0, "optimiser.sigma0", "must be > 0")
     need(o.gamma >= 0, "optimiser.gamma", "must be >= 0")
@@ -354,7 +359,7 @@ def validate3d(s: Scenario3d, *, file) -> None:
     need(not rg.all_surfaces or rg.box is not None, "region.all_surfaces", "needs region.box")
     o = s.optimiser
     need(o.algorithm in ("cc", "glob"), "optimiser.algorithm", f"3D supports cc and glob, got {o.algorithm!r}")
-    need(o.species_init in ("random", "aimed"), "optimiser.species_init", "must be 'random' or 'aimed'")
+    optimiser_checks(o, need)
     ms = s.mission
     for key in ("map_resolution", "cc_iterations", "max_rounds", "max_sim_time_s", "capture_period_s", "step_s",
                 "ground_speed", "aerial_speed", "acceleration", "yaw_rate_deg"):
@@ -363,4 +368,3 @@ def validate3d(s: Scenario3d, *, file) -> None:
     need(ms.map_density_margin >= 1.0, "mission.map_density_margin", f"must be >= 1, got {ms.map_density_margin}")
     need(ms.lidar_height is None or 0 < ms.lidar_height < 0.5, "mission.lidar_height",
          f"must be null or within the ground robot's body (0, 0.5) m, got {ms.lidar_height}")
-    need(0 <= o.npde_tolerance < 1, "optimiser.npde_tolerance", "must lie in [0, 1)")

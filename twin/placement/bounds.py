@@ -162,8 +162,8 @@ def assignment_programme(gains, type_of: np.ndarray, counts: np.ndarray, weights
 
     With a fixed part of the network scoring b_i, g_ki = max(0, a_ki - b_i) makes the objective its eq. (9)
     exactly under f_c = max (the gains of a p-norm are not additive; it is then a model). HiGHS to a 0.1 % gap;
-    `time_limit` s is only a safety net. Returns `x` (K,), `value` (the covered share of the weights, the gains'
-    part) and `optimal`."""
+    `time_limit` s is only a safety net. Returns `x` (K,), `covered` (the share of the weights the gains cover;
+    not an NPDE, unlike `no_overlap_bound`'s `value`) and `optimal`."""
     C = sp.coo_matrix(gains)
     K, m = C.shape
     keep = C.data > 0
@@ -181,4 +181,4 @@ def assignment_programme(gains, type_of: np.ndarray, counts: np.ndarray, weights
                integrality=np.concatenate([np.ones(K), np.zeros(Y)]), bounds=Bounds(0.0, 1.0),
                options={"time_limit": time_limit, "mip_rel_gap": 1e-3})
     x = res.x[:K] if res.x is not None else np.zeros(K)
-    return {"x": x, "value": float(-res.fun) if res.x is not None else 0.0, "optimal": res.status == 0}
+    return {"x": x, "covered": float(-res.fun) if res.x is not None else 0.0, "optimal": res.status == 0}

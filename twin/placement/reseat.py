@@ -15,10 +15,11 @@ import time
 
 import cma
 import numpy as np
+import scipy.sparse as sp
 
 from .bounds import assignment_programme, candidate_poses, sample_scores
 from .cost import NPDEEvaluator, Sensor
-from .polish import canonical_order, continued, polish_layout, went_on
+from .polish import canonical_order, continued, polish_layout, violations, went_on
 from .recombine import kept_apart
 from .result import PlacedSensor, PlacementResult
 from .species import JointParams
@@ -29,7 +30,7 @@ def improved_alone(evaluator: NPDEEvaluator, sensor_type, q, held_densities, fit
     """One candidate pose `q` of `sensor_type` improved alone: a small CMA-ES (pycma, population 6, about
     `evaluations` densities) on eq. (9) of the held network (`held_densities`) plus this sensor; a pose that does
     not `fits(q)` (collides, or stands too close to a held robot) scores 2, worse than any. Returns (the best pose
-    seen, q if nothing beat it; densities spent)."""
+    seen, or q's own round trip through the unit box if nothing beat it; densities spent)."""
     joint = JointParams([sensor_type])
     periodic = joint.periodic
 
@@ -61,7 +62,8 @@ def improved_alone(evaluator: NPDEEvaluator, sensor_type, q, held_densities, fit
 
 def reseated_start(evaluator: NPDEEvaluator, layout: list[PlacedSensor], fleet, kind: str, *, apart=None,
                    rng: np.random.Generator, per_type: int = 300, local_evaluations: int = 60,
-                   rounds: int = 3, round_evaluations: int = 200) -> tuple[list[PlacedSensor], int]:
+                   rounds: int = 3, round_evaluations: int = 200,
+                   max_evaluations: int | None = None) -> tuple[list[PlacedSensor], int]:
     """`layout` with its robots of `kind` seated afresh: the others held, `per_type` candidates per type of that
     kind in `fleet` (aimed as CC's species start, or free), each `improved_alone`, then the best of them as the
     assignment programme (eq. 8 exactly, the held robots' scores as the baseline) chooses within each type's
@@ -71,9 +73,14 @@ def reseated_start(evaluator: NPDEEvaluator, layout: list[PlacedSensor], fleet, 
     held robots, and where two seats' footprints meet one must turn (on the building the start's eq. (9)
     falls by 0.014-0.022 in these turns, BUILD_NOTES.md "Session 8"). The held robots stay as they are, first
     and in `polish.canonical_order`. Returns (the start, densities spent); `layout` as it is (the same list) if
-    the kind has no type or no candidate fits."""
+    the kind has no type or no candidate fits (or `max_evaluations`, which caps the densities, leaves room for
+    none: the candidates get what the held robots, the turns and the programme's choice may take)."""
     held = canonical_order([s for s in layout if s.sensor_type.kind != kind], fleet)  # the polish's order
     types = [t for t in fleet if t.kind == kind]
+    seated = sum(t.max_count for t in types)
+    if max_evaluations is not None and types:  # improved_alone spends at most its budget + 6 + 1 (the start)
+        reserve = len(held) + 2 * seated + rounds * seated * (round_evaluations + 8)
+        per_type = min(per_type, (max_evaluations - reserve) // (len(types) * (local_evaluations + 8)))
     if not types or per_type < 1:
         return layout, 0
     held_d = [evaluator.density(s.as_sensor()) for s in held]
@@ -94,8 +101,8 @@ def reseated_start(evaluator: NPDEEvaluator, layout: list[PlacedSensor], fleet, 
         return layout, spent
     required = evaluator.region.required
     base = sample_scores(required, evaluator.combined(held_d)) if held_d else np.zeros(evaluator.region.size)
-    gains = np.array([np.maximum(0.0, sample_scores(required, evaluator.density(Sensor(t.camera, t.X_WC(q))))
-                                 - base) for t, q in seats])
+    gains = sp.vstack([sp.csr_matrix(np.maximum(0.0, sample_scores(
+        required, evaluator.density(Sensor(t.camera, t.X_WC(q)))) - base)) for t, q in seats]).tocsr()
     spent += len(seats)
     groups = apart.conflict_groups(seats) if hasattr(apart, "conflict_groups") else []
     out = assignment_programme(gains, [types.index(t) for t, _ in seats], [t.max_count for t in types],
@@ -110,13 +117,14 @@ def reseated_start(evaluator: NPDEEvaluator, layout: list[PlacedSensor], fleet, 
     for _ in range(rounds):
         for i, s in enumerate(chosen):
             others, t = held + chosen[:i] + chosen[i + 1:], s.sensor_type
-            q, n = improved_alone(
-                evaluator, t, s.params, held_d + chosen_d[:i] + chosen_d[i + 1:],
-                lambda q: t.feasible(q) and (apart is None or all(apart(t, q, o.sensor_type, o.params)
-                                                                  for o in others)),
-                evaluations=round_evaluations, sigma0=0.02, seed=int(rng.integers(1, 2**31 - 1)))
-            chosen[i], chosen_d[i] = PlacedSensor(t, q), evaluator.density(Sensor(t.camera, t.X_WC(q)))
-            spent += n + 1
+            fits = lambda q: t.feasible(q) and (apart is None or all(apart(t, q, o.sensor_type, o.params)
+                                                                     for o in others))
+            q, n = improved_alone(evaluator, t, s.params, held_d + chosen_d[:i] + chosen_d[i + 1:], fits,
+                                  evaluations=round_evaluations, sigma0=0.02, seed=int(rng.integers(1, 2**31 - 1)))
+            spent += n
+            if fits(q):  # it does: every turn starts from a seat that fits; this keeps it so
+                chosen[i], chosen_d[i] = PlacedSensor(t, q), evaluator.density(Sensor(t.camera, t.X_WC(q)))
+                spent += 1
     return held + chosen, spent
 
 
@@ -124,21 +132,23 @@ def reseated_result(evaluator: NPDEEvaluator, result: PlacementResult, fleet, ki
                     local_evaluations: int = 60, **kwargs) -> PlacementResult:
     """Beyond the paper: `result` with the robots of each of `kinds` in turn seated afresh (`reseated_start`) and
     the whole layout polished from there (`polish_layout` with `kwargs`, penalised for constraint (6)'s
-    shortfall); a re-seat is taken if it meets (6) and is better. One event (iterations, "reseat", sensors,
-    NPDE) per kind; evaluations, history and wall time go on, and `max_evaluations` caps the step's densities."""
+    shortfall); a re-seat is taken if it meets (6), is better, and its robots are free and apart. One event
+    (iterations, "reseat", sensors, NPDE) per kind re-seated (none for a kind the fleet lacks, or when the
+    budget leaves no room); evaluations, history and wall time go on, and `max_evaluations` caps the step's
+    densities: the start gets at most half of what is left, the polish the rest."""
     cap, used = kwargs.get("max_evaluations"), 0
+    apart = kwargs.get("apart")
     for j, kind in enumerate(kinds):
         left = None if cap is None else cap - used
-        types = [t for t in fleet if t.kind == kind]
-        per = reseat_candidates
-        if left is not None and types:  # the candidates take at most half of what is left, the polish the rest
-            per = min(per, (left // 2) // (len(types) * (local_evaluations + 8)))
-        if not result.sensors or not types or per < 1:
-            continue
+        if not result.sensors or (left is not None and left <= 0):
+            break
         t0 = time.perf_counter()
-        start, spent = reseated_start(evaluator, result.sensors, fleet, kind, apart=kwargs.get("apart"),
-                                      rng=np.random.default_rng([kwargs.get("seed", 0), 31, j]), per_type=per,
-                                      local_evaluations=local_evaluations)
+        start, spent = reseated_start(evaluator, result.sensors, fleet, kind, apart=apart,
+                                      rng=np.random.default_rng([kwargs.get("seed", 0), 31, j]),
+                                      per_type=reseat_candidates, local_evaluations=local_evaluations,
+                                      max_evaluations=None if left is None else left // 2)
+        if start is result.sensors and not spent:
+            continue
         npde, sensors, evaluations = result.npde, result.sensors, result.evaluations + spent
         history = list(result.history)
         rest = None if left is None else left - spent
@@ -146,7 +156,8 @@ def reseated_result(evaluator: NPDEEvaluator, result: PlacementResult, fleet, ki
             q = polish_layout(evaluator, start, **{**kwargs, "max_evaluations": rest, "penalise_shortfall": True})
             history += went_on(evaluations, npde, q)
             evaluations += q.evaluations
-            if q.npde < npde:
+            if q.npde < npde and not violations([s.sensor_type for s in q.layout], [s.params for s in q.layout],
+                                                apart):  # the polish keeps a start that fits; so does this
                 npde, sensors = q.npde, q.layout
         used += evaluations - result.evaluations
         result = continued(result, t0, "reseat", npde=npde, sensors=sensors, evaluations=evaluations,
