@@ -10,6 +10,7 @@ from twin.placement.cc import CCConfig, CooperativeCMA, IslandCC, StopCriteria, 
 from twin.placement.cost import NPDEEvaluator, Region
 from twin.placement.result import PlacedSensor, score_layout
 from twin.placement.species import DownwardCamera2D
+from twin.scenario import OptimiserSpec
 
 CAM = Camera(0.010, (10e-6, 10e-6), (40.0, 70.0))
 DENSITY = 0.3e6
@@ -325,18 +326,16 @@ def test_a_polished_result_goes_on_from_where_cc_stopped():
 
 
 def test_the_pipeline_polishes_only_when_asked_and_within_the_evaluation_budget():
-    from types import SimpleNamespace
     from twin.pipeline import polished
     ev = NPDEEvaluator(patches_region(PATCHES))
     result = CooperativeCMA(ev, [sensor_type()], CCConfig(stop=StopCriteria(patience=10, max_evaluations=600)),
                             seed=0).run()
-    o = SimpleNamespace(polish_patience=0, polish_sigma=0.05, polish_popsize=0, max_evaluations=None,
-                        fixed_n=False, contribution_factor=0.25, polish_fill=True, polish_reseat=[])
+    o = OptimiserSpec(polish_patience=0, polish_sigma=0.05)  # the scenario's defaults otherwise
     assert polished(ev, result, o) is result  # patience 0: no polish (the paper)
     o.polish_patience = 10
-    spent = SimpleNamespace(**{**vars(o), "max_evaluations": result.evaluations})
+    spent = dataclasses.replace(o, max_evaluations=result.evaluations)
     assert polished(ev, result, spent) is result  # CC used the whole budget
-    capped = polished(ev, result, SimpleNamespace(**{**vars(o), "max_evaluations": result.evaluations + 300}))
+    capped = polished(ev, result, dataclasses.replace(o, max_evaluations=result.evaluations + 300))
     # the budget is checked between generations: pycma's 11 candidates of 3 sensors may follow the last check
     assert result.evaluations + 300 <= capped.evaluations <= result.evaluations + 300 + 11 * 3
 
@@ -446,7 +445,6 @@ def test_when_the_filled_polish_never_meets_constraint_6_its_weakest_robots_are_
 
 
 def test_the_fill_stays_within_the_evaluation_budget_and_runs_only_when_the_scenario_asks():
-    from types import SimpleNamespace
     from twin.pipeline import polished
     from twin.placement.polish import polished_result
     ev, t, two, result = _two_of_four(PATCHES + [(2.0, 2.0)])
@@ -460,8 +458,7 @@ def test_the_fill_stays_within_the_evaluation_budget_and_runs_only_when_the_scen
         # 400: the first polish spends it all; then the fill's candidates get at most half of what is left
         assert [e[1] for e in out.events[-2:]] == (["best", "polish"] if cap == 400 else ["polish", "fill"])
     assert len(out.sensors) == 4 and out.npde < 0.05 < result.npde
-    o = SimpleNamespace(polish_patience=10, polish_sigma=0.05, polish_popsize=0, max_evaluations=None,
-                        fixed_n=False, contribution_factor=0.25, polish_fill=False, polish_reseat=[])
+    o = OptimiserSpec(polish_patience=10, polish_sigma=0.05, polish_fill=False)
     assert [e[1] for e in polished(ev, result, o, fleet=[t]).events[-1:]] == ["polish"]
     o.polish_fill = True
     filled = polished(ev, result, o, fleet=[t])
@@ -530,7 +527,6 @@ def test_the_reseat_holds_the_other_kinds_and_seats_its_kind_over_what_they_leav
 
 
 def test_a_reseated_result_goes_on_meets_constraint_6_and_is_seeded():
-    from types import SimpleNamespace
     from twin.pipeline import polished
     from twin.placement.reseat import reseated_result
     ev, air, ground, layout, result = _held_and_crowded()
@@ -553,8 +549,7 @@ def test_a_reseated_result_goes_on_meets_constraint_6_and_is_seeded():
         capped = reseated_result(ev, result, [air, ground], ["ground"], **{**kw, "max_evaluations": cap})
         assert capped.evaluations - result.evaluations == ev.density_evaluations - before <= cap + 11 * 3
     # the pipeline runs it after the polish and the fill, when the scenario lists the kind
-    o = SimpleNamespace(polish_patience=10, polish_sigma=0.05, polish_popsize=0, max_evaluations=None,
-                        fixed_n=False, contribution_factor=0.25, polish_fill=True, polish_reseat=[])
+    o = OptimiserSpec(polish_patience=10, polish_sigma=0.05)
     assert [e[1] for e in polished(ev, result, o, fleet=[air, ground]).events].count("reseat") == 0
     o.polish_reseat = ["ground"]
     assert [e[1] for e in polished(ev, result, o, fleet=[air, ground]).events][-1] == "reseat"

@@ -113,6 +113,7 @@ def polish_layout(evaluator: NPDEEvaluator, layout: list[PlacedSensor], *, apart
     evaluations, generations, history = len(types), 0, [[len(types), best_f]]
     seen_f, seen_q = math.inf, best_q  # the best fitness pycma saw: where restarts go while nothing meets (6)
     collision = 3.0 if penalise_shortfall else 1.0
+    shortfall = penalise_shortfall and contribution_factor is not None
     bounds = [[None if p else 0.0 for p in periodic], [None if p else 1.0 for p in periodic]]
     rng = np.random.default_rng([seed, 17])
 
@@ -139,7 +140,6 @@ def polish_layout(evaluator: NPDEEvaluator, layout: list[PlacedSensor], *, apart
                 d = densities(params)
                 evaluations += len(d)
                 f = evaluator.npde_of_densities(d)
-                shortfall = penalise_shortfall and contribution_factor is not None
                 c = evaluator.contributions(d) if shortfall or (f < best_f and contribution_factor is not None) \
                     else None  # eq. (11) once: it costs n combinations
                 if f < best_f and meets_6(c):
@@ -266,7 +266,7 @@ def went_on(evaluations: int, incumbent: float, p: Polished) -> list[list[float]
 
 
 def continued(result: PlacementResult, t0: float, step: str, *, npde, sensors, evaluations, history):
-    """`result` gone on by one post-step (`step`: "polish" or "fill") begun at perf_counter `t0`: its event is
+    """`result` gone on by one post-step (`step`: "polish", "fill" or "reseat") begun at perf_counter `t0`: its event is
     (iterations, step, sensors, NPDE after it)."""
     return dataclasses.replace(
         result, npde=npde, sensors=sensors, evaluations=evaluations, history=history,

@@ -86,9 +86,9 @@ def reseated_start(evaluator: NPDEEvaluator, layout: list[PlacedSensor], fleet, 
     held_d = [evaluator.density(s.as_sensor()) for s in held]
     spent = len(held_d)
 
-    def fits_for(t):
-        return lambda q: t.feasible(q) and (apart is None or all(apart(t, q, s.sensor_type, s.params)
-                                                                    for s in held))
+    def fits_for(t, robots=held):  # free, and apart from `robots`
+        return lambda q: t.feasible(q) and (apart is None or all(apart(t, q, o.sensor_type, o.params)
+                                                                    for o in robots))
     seats = []
     for t, q in candidate_poses(types, evaluator.region, rng, per_type):
         fits = fits_for(t)
@@ -116,9 +116,8 @@ def reseated_start(evaluator: NPDEEvaluator, layout: list[PlacedSensor], fleet, 
     spent += len(chosen_d)
     for _ in range(rounds):
         for i, s in enumerate(chosen):
-            others, t = held + chosen[:i] + chosen[i + 1:], s.sensor_type
-            fits = lambda q: t.feasible(q) and (apart is None or all(apart(t, q, o.sensor_type, o.params)
-                                                                     for o in others))
+            t = s.sensor_type
+            fits = fits_for(t, held + chosen[:i] + chosen[i + 1:])
             q, n = improved_alone(evaluator, t, s.params, held_d + chosen_d[:i] + chosen_d[i + 1:], fits,
                                   evaluations=round_evaluations, sigma0=0.02, seed=int(rng.integers(1, 2**31 - 1)))
             spent += n
