@@ -60,7 +60,7 @@ optimiser:
   # meets (6) (BUILD_NOTES.md, "Session 7")
   # Then the re-seat of the ground robots (placement/reseat.py): the aerial four stand alike in every run, the
   # runs differ in where the ground four stand, and the worst hold a local optimum the polish does not leave
-  # (BUILD_NOTES.md, "Session 8")
+  # (BUILD_NOTES.md, "Session 8"); its candidates look from up to 60 deg off the surface's normal ("Session 9")
   polish_reseat: [ground]
   polish_patience: 100
   polish_sigma: 0.005

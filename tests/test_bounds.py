@@ -4,8 +4,10 @@ import itertools
 import numpy as np
 import pytest
 
-from twin.placement.bounds import ball_groups, no_overlap_bound, sample_scores
-from twin.placement.cost import bounded_error, combine_max, npde
+from twin.placement.bounds import ball_groups, candidate_poses, no_overlap_bound, sample_scores
+from twin.placement.camera import Camera
+from twin.placement.cost import Region, bounded_error, combine_max, npde
+from twin.placement.species import RobotCamera
 
 
 def halves(m=100):
@@ -133,3 +135,33 @@ def test_the_assignment_programme_counts_overlaps_once_where_the_no_overlap_boun
     # weights: the first sample counts three times
     heavy = assignment_programme(gains, [0, 0, 0], [1], weights=np.array([3.0, 1.0]))
     assert np.flatnonzero(heavy["x"] > 0.5).tolist() == [2] and heavy["covered"] == pytest.approx(0.9 * 3 / 4)
+
+
+def _off_normal_deg(spread_deg: float, n: int = 400):
+    """Aimed candidates of a ground Kinect (its minimum range cut to 0.1 m, so that no stand-off is clipped) at a
+    sample on the wall x = 0 (normal +x, 0.5 Mpx/m², reach 0.75 m): the aimed poses' angles off the normal (deg),
+    their distances to the sample, and their share of the candidates."""
+    kinect = Camera(531.0, (1.0, 1.0), (62.0, 48.0), (0.1, 5.0))
+    t = RobotCamera(name="ground", kind="ground", camera=kinect, X_BC=np.eye(4), xy_bounds=((-5, -5), (5, 5)),
+                    max_count=1)
+    region = Region(np.array([[0.0, 0.0, 0.45]]), np.array([[1.0, 0.0, 0.0]]), np.array([5e5]))
+    rng = np.random.default_rng(3)
+    q = np.array([q for _, q in candidate_poses([t], region, rng, n, spread=np.radians(spread_deg))])
+    facing = np.abs((q[:, 2] - np.arctan2(-q[:, 1], -q[:, 0]) + np.pi) % (2 * np.pi) - np.pi)
+    aimed = q[facing < 1e-9]  # an aimed pose faces its sample; the fifth drawn at random does not
+    return (np.degrees(np.abs(np.arctan2(aimed[:, 1], aimed[:, 0]))), np.hypot(aimed[:, 0], aimed[:, 1]),
+            len(aimed) / len(q))
+
+
+def test_aimed_candidates_stand_off_the_normal_only_as_far_as_the_spread_allows():
+    on, r_on, share_on = _off_normal_deg(0.0)
+    off, r_off, share_off = _off_normal_deg(60.0)
+    assert 0.7 < share_on < 0.9 and 0.7 < share_off < 0.9  # four in five aimed
+    # along the normal, only the sideways jitter (σ = 0.045 m at 0.37-0.68 m) turns the line of sight
+    assert np.percentile(on, 95) < 15
+    # with 60° of spread the angles fill it: a third beyond 30°, hardly any beyond 65° (the jitter again)
+    assert np.mean(off > 30) > 0.3 and np.mean(off > 65) < 0.05
+    # oblique stands come closer: the reach times sqrt(cos), about 0.77 of it at 45-60°
+    assert np.median(r_off[off > 45]) < 0.9 * np.median(r_on)
+    with pytest.raises(ValueError, match="spread"):
+        _off_normal_deg(90.0, n=5)

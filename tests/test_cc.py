@@ -526,6 +526,21 @@ def test_the_reseat_holds_the_other_kinds_and_seats_its_kind_over_what_they_leav
             for s in kept if s.sensor_type is ground] == [1]
 
 
+def test_the_reseat_draws_its_candidates_off_the_normal_by_its_spread(monkeypatch):
+    from twin.placement import reseat
+    ev, air, ground, layout, result = _held_and_crowded()
+    seen, draw = [], reseat.candidate_poses
+
+    def recorded(*args, spread=0.0, **kwargs):
+        seen.append(spread)
+        return draw(*args, spread=spread, **kwargs)
+    monkeypatch.setattr(reseat, "candidate_poses", recorded)
+    kw = dict(sigma0=0.05, patience=5, seed=0, reseat_candidates=20, local_evaluations=12)
+    reseat.reseated_result(ev, result, [air, ground], ["ground"], **kw)
+    reseat.reseated_result(ev, result, [air, ground], ["ground"], reseat_spread=0.25, **kw)
+    assert seen == [reseat.RESEAT_SPREAD, 0.25] and reseat.RESEAT_SPREAD == pytest.approx(np.radians(60))
+
+
 def test_a_reseated_result_goes_on_meets_constraint_6_and_is_seeded():
     from twin.pipeline import polished
     from twin.placement.reseat import reseated_result

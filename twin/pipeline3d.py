@@ -354,14 +354,15 @@ def layout_from_record(problem: Problem3D, record: dict) -> list[PlacedSensor]:
 
 
 def fleet_bound(problem: Problem3D, *, candidates: int = 1000, seed: int = 0, layouts=(), integer: bool = True,
-                time_limit: float = 120.0) -> dict:
+                time_limit: float = 120.0, spread: float = 0.0) -> dict:
     """Sec. VI-B's physical limit over the fleet's real footprints: the lower bound on NPDE of
     `placement.bounds.no_overlap_bound` over `candidates` poses per robot type (`candidate_poses`); the poses of
     `layouts` (lists of PlacedSensor, e.g. CC's results) join them, so the bound is below the NPDE of each of
     those layouts whose robots keep apart, on this region (the experiment's CC runs are scored on their own
     seeds' samples). Robots keep apart (`KeepApart.conflict_groups`); close pairs the groups miss
     are allowed, so the bound only gets lower. It bounds layouts made of these candidates, not every pose: the
-    richer the candidates, the closer it is to the true limit.
+    richer the candidates, the closer it is to the true limit (`spread`, rad: the aimed ones look from up to
+    that far off their sample's normal; 0, the experiment's table, aims along it; the re-seat's use 60 deg).
 
     Returns `bound_npde`, `layout_npde` (eq. 9 with the scenario's f_c for the programme's chosen candidates),
     `layout_apart` (whether those keep apart), `lp_bound_npde` (the relaxation, for comparison), `optimal`,
@@ -371,7 +372,7 @@ def fleet_bound(problem: Problem3D, *, candidates: int = 1000, seed: int = 0, la
     apart = KeepApart(problem.scenario)
     pool = [(s.sensor_type, s.params) for layout in layouts for s in layout]
     programme = CandidateProgramme(problem.evaluator, problem.types, np.random.default_rng([seed, 11]), candidates,
-                                   pool, apart)
+                                   pool, apart, spread=spread)
     lp = programme.solve(integer=False)
     out = programme.solve(integer=True, time_limit=time_limit) if integer else lp
     chosen = out["chosen"]

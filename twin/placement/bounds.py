@@ -22,11 +22,11 @@ import scipy.sparse as sp
 from scipy.optimize import Bounds, LinearConstraint, milp
 
 
-def candidate_poses(types, region, rng: np.random.Generator, per_type: int, pool=()) -> list[tuple[object, np.ndarray]]:
+def candidate_poses(types, region, rng: np.random.Generator, per_type: int, pool=(),
+                    spread: float = 0.0) -> list[tuple[object, np.ndarray]]:
     """Candidates for the programme: the `pool` poses ((type, params) pairs, e.g. CC's species) that are still
-    feasible, then `per_type`
-    poses per type, four in five aimed at a random sample by the type's `aim` (as CC's aimed species start), one
-    in five drawn over its free poses."""
+    feasible, then `per_type` poses per type, four in five aimed at a random sample by the type's `aim` (as CC's
+    aimed species start, up to `spread` rad off the sample's normal), one in five drawn over its free poses."""
     out = [(t, np.asarray(q, float)) for t, q in pool if t.feasible(q)]  # a pose since found blocked is out
     for t in types:
         drawn = 0
@@ -35,7 +35,7 @@ def candidate_poses(types, region, rng: np.random.Generator, per_type: int, pool
                 q = t.sample_initial(rng)
             else:
                 j = int(rng.integers(region.size))
-                q = t.aim(region.points_W[j], region.normals_W[j], float(region.required[j]), rng)
+                q = t.aim(region.points_W[j], region.normals_W[j], float(region.required[j]), rng, spread=spread)
             if q is not None:
                 out.append((t, q))
                 drawn += 1
@@ -43,13 +43,15 @@ def candidate_poses(types, region, rng: np.random.Generator, per_type: int, pool
 
 
 class CandidateProgramme:
-    """The programme of this module over candidate poses (`candidate_poses`) on an evaluator's region, its
-    scores computed once: `solve` runs it as the MILP or the LP. `apart`, if it has `conflict_groups(poses)`,
-    gives the keep-apart groups. `spent` is how many densities the scores cost."""
+    """The programme of this module over candidate poses (`candidate_poses`, aimed up to `spread` rad off the
+    normals) on an evaluator's region, its scores computed once: `solve` runs it as the MILP or the LP. `apart`,
+    if it has `conflict_groups(poses)`, gives the keep-apart groups. `spent` is how many densities the scores
+    cost."""
 
-    def __init__(self, evaluator, sensor_types, rng: np.random.Generator, per_type: int, pool=(), apart=None):
+    def __init__(self, evaluator, sensor_types, rng: np.random.Generator, per_type: int, pool=(), apart=None,
+                 spread: float = 0.0):
         types = list(sensor_types)
-        self.poses = candidate_poses(types, evaluator.region, rng, per_type, pool)
+        self.poses = candidate_poses(types, evaluator.region, rng, per_type, pool, spread)
         self.scores = candidate_scores(evaluator, self.poses)
         self.type_of = np.array([types.index(t) for t, _ in self.poses])
         self.counts = np.array([t.max_count for t in types])

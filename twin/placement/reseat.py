@@ -4,13 +4,15 @@ On the building's known map the 25 runs differ mostly in where the four ground r
 the same places in all of them, and the worst runs put a level and a tilted Kinect in each other's places, a
 local optimum that neither Alg. 1 (one robot at a time) nor the polish (small joint steps) leaves. The re-seat
 takes the robots of one kind out, holds the rest, and seats that kind afresh: candidate poses aimed at the
-region (`bounds.candidate_poses`), each improved alone by a small CMA-ES against the held robots; the exact eq.
-(8) programme (`bounds.assignment_programme`) picks the best of them within the fleet's counts and kept apart;
-the whole layout is polished from there (`polish.polish_layout`, penalised for constraint (6)'s shortfall) and
-taken only if it meets (6) and beats the result (BUILD_NOTES.md, "Session 8").
+region (`bounds.candidate_poses`) from up to 60 deg off each sample's normal, each improved alone by a small
+CMA-ES against the held robots; the exact eq. (8) programme (`bounds.assignment_programme`) picks the best of
+them within the fleet's counts and kept apart; the whole layout is polished from there (`polish.polish_layout`,
+penalised for constraint (6)'s shortfall) and taken only if it meets (6) and beats the result (BUILD_NOTES.md,
+"Session 8" and "Session 9").
 """
 from __future__ import annotations
 
+import math
 import time
 
 import cma
@@ -23,6 +25,11 @@ from .polish import canonical_order, continued, polish_layout, violations, went_
 from .recombine import kept_apart
 from .result import PlacedSensor, PlacementResult
 from .species import JointParams
+
+# How far off a sample's normal a seat's candidate may look (`RobotCamera.aim`'s spread). CC's species start on
+# the normal; the building's best layouts hold a tilted ground Kinect 60 deg off it, a seat no such candidate
+# came near (BUILD_NOTES.md, "Session 9").
+RESEAT_SPREAD = math.radians(60.0)
 
 
 def improved_alone(evaluator: NPDEEvaluator, sensor_type, q, held_densities, fits, *, evaluations: int = 60,
@@ -62,17 +69,18 @@ def improved_alone(evaluator: NPDEEvaluator, sensor_type, q, held_densities, fit
 
 def reseated_start(evaluator: NPDEEvaluator, layout: list[PlacedSensor], fleet, kind: str, *, apart=None,
                    rng: np.random.Generator, per_type: int = 300, local_evaluations: int = 60,
-                   rounds: int = 3, round_evaluations: int = 200,
+                   rounds: int = 3, round_evaluations: int = 200, spread: float = RESEAT_SPREAD,
                    max_evaluations: int | None = None) -> tuple[list[PlacedSensor], int]:
     """`layout` with its robots of `kind` seated afresh: the others held, `per_type` candidates per type of that
-    kind in `fleet` (aimed as CC's species start, or free), each `improved_alone`, then the best of them as the
-    assignment programme (eq. 8 exactly, the held robots' scores as the baseline) chooses within each type's
+    kind in `fleet` (aimed as CC's species start but up to `spread` rad off the sample's normal, or free), each
+    `improved_alone`, then the best of them as the assignment programme (eq. 8 exactly, the held robots'
+    scores as the baseline) chooses within each type's
     `max_count` and `apart`'s groups; `recombine.kept_apart` for the close pairs the groups miss (a seat it pushes
     into a held robot goes). Then `rounds` turns in which each seated robot is improved alone against all the
     others (`round_evaluations` densities, a larger first step): a seat was chosen for what it adds beside the
     held robots, and where two seats' footprints meet one must turn (on the building the start's eq. (9)
-    falls by 0.014-0.022 in these turns, BUILD_NOTES.md "Session 8"). The held robots stay as they are, first
-    and in `polish.canonical_order`. Returns (the start, densities spent); `layout` as it is (the same list) if
+    fell by 0.014-0.022 in these turns with candidates on the normals, BUILD_NOTES.md "Session 8"). The held
+    robots stay as they are, first and in `polish.canonical_order`. Returns (the start, densities spent); `layout` as it is (the same list) if
     the kind has no type or no candidate fits (or `max_evaluations`, which caps the densities, leaves room for
     none: the candidates get what the held robots, the turns and the programme's choice may take)."""
     held = canonical_order([s for s in layout if s.sensor_type.kind != kind], fleet)  # the polish's order
@@ -90,7 +98,7 @@ def reseated_start(evaluator: NPDEEvaluator, layout: list[PlacedSensor], fleet, 
         return lambda q: t.feasible(q) and (apart is None or all(apart(t, q, o.sensor_type, o.params)
                                                                     for o in robots))
     seats = []
-    for t, q in candidate_poses(types, evaluator.region, rng, per_type):
+    for t, q in candidate_poses(types, evaluator.region, rng, per_type, spread=spread):
         fits = fits_for(t)
         q, n = improved_alone(evaluator, t, q, held_d, fits, evaluations=local_evaluations,
                               seed=int(rng.integers(1, 2**31 - 1)))
@@ -128,7 +136,7 @@ def reseated_start(evaluator: NPDEEvaluator, layout: list[PlacedSensor], fleet, 
 
 
 def reseated_result(evaluator: NPDEEvaluator, result: PlacementResult, fleet, kinds, *, reseat_candidates: int = 300,
-                    local_evaluations: int = 60, **kwargs) -> PlacementResult:
+                    local_evaluations: int = 60, reseat_spread: float = RESEAT_SPREAD, **kwargs) -> PlacementResult:
     """Beyond the paper: `result` with the robots of each of `kinds` in turn seated afresh (`reseated_start`) and
     the whole layout polished from there (`polish_layout` with `kwargs`, penalised for constraint (6)'s
     shortfall); a re-seat is taken if it meets (6), is better, and its robots are free and apart. One event
@@ -145,6 +153,7 @@ def reseated_result(evaluator: NPDEEvaluator, result: PlacementResult, fleet, ki
         start, spent = reseated_start(evaluator, result.sensors, fleet, kind, apart=apart,
                                       rng=np.random.default_rng([kwargs.get("seed", 0), 31, j]),
                                       per_type=reseat_candidates, local_evaluations=local_evaluations,
+                                      spread=reseat_spread,
                                       max_evaluations=None if left is None else left // 2)
         if start is result.sensors and not spent:
             continue

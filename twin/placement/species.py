@@ -67,9 +67,11 @@ class SensorType(abc.ABC):
         """Whether a sensor may stand at `params` (collision-free); the 2D cameras always may."""
         return True
 
-    def aim(self, p_W: np.ndarray, n_W: np.ndarray, required: float, rng: np.random.Generator):
+    def aim(self, p_W: np.ndarray, n_W: np.ndarray, required: float, rng: np.random.Generator,
+            spread: float = 0.0):
         """Parameters of a pose that looks at the surface point p_W (normal n_W) from where it would reach the
-        `required` density, or None if this type cannot (then a new species starts at random)."""
+        `required` density, or None if this type cannot (then a new species starts at random). `spread` (rad)
+        is how far the stand-off direction may turn from the normal (0: along it)."""
         return None
 
     def xyz_rpy_deg(self, params) -> tuple[list[float], list[float]]:
@@ -181,9 +183,14 @@ class RobotCamera(SensorType):
                 return p
         raise RuntimeError(f"no collision-free pose found for a {self.kind} robot in its bounds")
 
-    def aim(self, p_W, n_W, required, rng):
-        """Stand off the surface along its horizontal normal at 0.5-0.9 of the distance where the camera's
-        on-axis density equals `required`, at the point's height (aerial), facing it."""
+    def aim(self, p_W, n_W, required, rng, spread: float = 0.0):
+        """Stand off the surface along its horizontal normal, turned by an angle uniform in ±`spread` (none
+        by default: CC's species), at 0.5-0.9 of the distance where the camera's on-axis density equals
+        `required` (that distance times sqrt(cos) of the angle off the normal, as eq. 2's density falls with the
+        cosine), at the point's height (aerial), facing it. A sideways jitter adds a few degrees to the turn.
+        On a floor or ceiling the direction is random anyway; a spread there only brings the stand closer."""
+        if not 0.0 <= spread < math.pi / 2:
+            raise ValueError(f"spread must lie in [0, pi/2) rad, got {spread}")
         if required <= 0:
             return None
         near, far = self.camera.range
@@ -194,9 +201,14 @@ class RobotCamera(SensorType):
             n_xy = np.array([math.cos(a), math.sin(a)])
         n_xy = n_xy / np.linalg.norm(n_xy)
         for _ in range(20):
-            d = float(np.clip(reach * rng.uniform(0.5, 0.9), 1.1 * near, 0.9 * min(far, 1e9)))
+            u_xy, r = n_xy, reach
+            if spread > 0:  # draws nothing at 0, so CC's species start as they always have
+                a = rng.uniform(-spread, spread)
+                c, s = math.cos(a), math.sin(a)
+                u_xy, r = np.array([c * n_xy[0] - s * n_xy[1], s * n_xy[0] + c * n_xy[1]]), reach * math.sqrt(c)
+            d = float(np.clip(r * rng.uniform(0.5, 0.9), 1.1 * near, 0.9 * min(far, 1e9)))
             side = rng.normal(0, 0.3, 2)
-            xy = p_W[:2] + n_xy * d + side * (reach * 0.2)
+            xy = p_W[:2] + u_xy * d + side * (reach * 0.2)
             yaw = math.atan2(p_W[1] - xy[1], p_W[0] - xy[0]) % (2 * math.pi)
             if self.kind == "ground":
                 params = np.array([xy[0], xy[1], yaw])
