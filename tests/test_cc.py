@@ -576,7 +576,8 @@ def test_a_reseated_result_does_not_depend_on_the_layouts_order():
     ev = NPDEEvaluator(patches_region(patches))
     air, ground = sensor_type(max_count=2), dataclasses.replace(sensor_type(max_count=2), kind="ground")
     # two held cameras (over patches 0 and 3), two ground ones crowded over patch 1
-    layout = [PlacedSensor(air, np.array([*patches[0], 1.5, 0.0])), PlacedSensor(air, np.array([*patches[3], 1.5, 0.0])),
+    layout = [PlacedSensor(air, np.array([*patches[0], 1.5, 0.0])),
+              PlacedSensor(air, np.array([*patches[3], 1.5, 0.0])),
               PlacedSensor(ground, np.array([*patches[1], 1.5, 0.0])),
               PlacedSensor(ground, np.array([patches[1][0] - 0.2, patches[1][1], 1.5, 0.0]))]
     result = dataclasses.replace(CooperativeCMA(ev, [air], CCConfig(stop=StopCriteria(patience=5)), seed=0).run(),

@@ -69,7 +69,8 @@ def canonical_order(sensors, fleet) -> list[PlacedSensor]:
     result.json lists robots by name), so that a step after CC (the polish's pycma is not invariant to the
     order) is a function of the layout."""
     order = {id(t): i for i, t in enumerate(fleet)}
-    return sorted(sensors, key=lambda s: (order.get(id(s.sensor_type), len(order)), tuple(np.asarray(s.params, float))))
+    return sorted(sensors, key=lambda s: (order.get(id(s.sensor_type), len(order)),
+                                          tuple(np.asarray(s.params, float))))
 
 
 def polish_layout(evaluator: NPDEEvaluator, layout: list[PlacedSensor], *, apart=None, sigma0: float = 0.01,
@@ -266,8 +267,8 @@ def went_on(evaluations: int, incumbent: float, p: Polished) -> list[list[float]
 
 
 def continued(result: PlacementResult, t0: float, step: str, *, npde, sensors, evaluations, history):
-    """`result` gone on by one post-step (`step`: "polish", "fill" or "reseat") begun at perf_counter `t0`: its event is
-    (iterations, step, sensors, NPDE after it)."""
+    """`result` gone on by one post-step (`step`: "polish", "fill" or "reseat") begun at perf_counter `t0`: its
+    event is (iterations, step, sensors, NPDE after it)."""
     return dataclasses.replace(
         result, npde=npde, sensors=sensors, evaluations=evaluations, history=history,
         wall_time_s=result.wall_time_s + time.perf_counter() - t0,

@@ -27,8 +27,8 @@ from .result import PlacedSensor, PlacementResult
 from .species import JointParams
 
 # How far off a sample's normal a seat's candidate may look (`RobotCamera.aim`'s spread). CC's species start on
-# the normal; the building's best layouts hold a tilted ground Kinect 60 deg off it, a seat no such candidate
-# came near (BUILD_NOTES.md, "Session 9").
+# the normal; the building's best layouts hold a tilted ground Kinect 61 deg off it, a seat no candidate on the
+# normals came near (BUILD_NOTES.md, "Session 9").
 RESEAT_SPREAD = math.radians(60.0)
 
 
@@ -74,15 +74,15 @@ def reseated_start(evaluator: NPDEEvaluator, layout: list[PlacedSensor], fleet, 
     """`layout` with its robots of `kind` seated afresh: the others held, `per_type` candidates per type of that
     kind in `fleet` (aimed as CC's species start but up to `spread` rad off the sample's normal, or free), each
     `improved_alone`, then the best of them as the assignment programme (eq. 8 exactly, the held robots'
-    scores as the baseline) chooses within each type's
-    `max_count` and `apart`'s groups; `recombine.kept_apart` for the close pairs the groups miss (a seat it pushes
-    into a held robot goes). Then `rounds` turns in which each seated robot is improved alone against all the
-    others (`round_evaluations` densities, a larger first step): a seat was chosen for what it adds beside the
-    held robots, and where two seats' footprints meet one must turn (on the building the start's eq. (9)
-    fell by 0.014-0.022 in these turns with candidates on the normals, BUILD_NOTES.md "Session 8"). The held
-    robots stay as they are, first and in `polish.canonical_order`. Returns (the start, densities spent); `layout` as it is (the same list) if
-    the kind has no type or no candidate fits (or `max_evaluations`, which caps the densities, leaves room for
-    none: the candidates get what the held robots, the turns and the programme's choice may take)."""
+    scores as the baseline) chooses within each type's `max_count` and `apart`'s groups; `recombine.kept_apart`
+    for the close pairs the groups miss (a seat it pushes into a held robot goes). Then `rounds` turns in which
+    each seated robot is improved alone against all the others (`round_evaluations` densities, a larger first
+    step): a seat was chosen for what it adds beside the held robots, and where two seats' footprints meet one
+    must turn (on the building the start's eq. (9) fell by 0.014-0.022 in these turns with candidates on the
+    normals, BUILD_NOTES.md "Session 8"). The held robots stay as they are, first and in
+    `polish.canonical_order`. Returns (the start, densities spent); `layout` as it is (the same list) if the kind
+    has no type or no candidate fits (or `max_evaluations`, which caps the densities, leaves room for none: the
+    candidates get what the held robots, the turns and the programme's choice may take)."""
     held = canonical_order([s for s in layout if s.sensor_type.kind != kind], fleet)  # the polish's order
     types = [t for t in fleet if t.kind == kind]
     seated = sum(t.max_count for t in types)

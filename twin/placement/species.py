@@ -204,8 +204,7 @@ class RobotCamera(SensorType):
             u_xy, r = n_xy, reach
             if spread > 0:  # draws nothing at 0, so CC's species start as they always have
                 a = rng.uniform(-spread, spread)
-                c, s = math.cos(a), math.sin(a)
-                u_xy, r = np.array([c * n_xy[0] - s * n_xy[1], s * n_xy[0] + c * n_xy[1]]), reach * math.sqrt(c)
+                u_xy, r = rot_z(a)[:2, :2] @ n_xy, reach * math.sqrt(math.cos(a))
             d = float(np.clip(r * rng.uniform(0.5, 0.9), 1.1 * near, 0.9 * min(far, 1e9)))
             side = rng.normal(0, 0.3, 2)
             xy = p_W[:2] + u_xy * d + side * (reach * 0.2)
