@@ -29,15 +29,7 @@ sensors:
   z_bounds: [0.1, 3.0]  # m
   z_init: [0.3, 0.4]  # m, as in the paper
   max_count: 64
-optimiser:
+optimiser:  # the paper's 2D Alg. 1 parameters are the defaults (twin/scenario.py, OptimiserSpec)
   algorithm: cc
   n: 1  # CC starts from one species and finds the number itself
-  sigma0: 0.3
-  gamma: 0.05
-  floor: std  # see BUILD_NOTES.md: gamma bounds the standard deviation
-  offspring: 8
-  stagnation_improvement: 0.025  # T_i = 2.5 % ...
-  stagnation_window: 5.0  # ... over 5n iterations
-  contribution_factor: 0.25  # T_c = 1/(4n)
-  npde_tolerance: 0.008  # beyond the paper: below this NPDE, fewer sensors win (0 = the paper's rule)
-  patience: 50  # iterations without improvement of the best
+  patience: 50  # iterations without improvement of the best (paper, 2D)

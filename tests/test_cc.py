@@ -87,6 +87,40 @@ def test_stops_at_the_evaluation_budget_and_at_the_target():
     assert r.stop_reason == "target" and r.npde <= 0.5
 
 
+def test_the_network_a_removal_leaves_is_scored_before_a_species_is_added():
+    """The constraint-(6) trap: one sensor covers the patch, a second sees nothing (eq. 11: 0 < T_c), so the
+    pair is never an incumbent. Lines 16-17 remove the second and lines 20-21 add a new one in the same step;
+    the one-sensor network between them must be scored, and it is the best layout there is."""
+    ev = NPDEEvaluator(patches_region(PATCHES[:1]))
+    t = sensor_type()
+    cc = CooperativeCMA(ev, [t], CCConfig(stop=StopCriteria(patience=30, max_iterations=80)), seed=3,
+                        initial_params=[(t, np.array([0.0, 0.0, 1.5, 0.0])), (t, np.array([4.0, 4.0, 1.5, 0.0]))])
+    result = cc.run()
+    events = [(i, what, n) for i, what, n, _ in result.to_json()["events"]]
+    first_remove = next(i for i, what, _ in events if what == "remove")
+    assert (first_remove, "best", 1) in events  # recorded in the removal's own step, before the new species
+    assert not any(what == "best" for i, what, _ in events if i < first_remove)  # the pair broke (6) until then
+    assert len(result.sensors) == 1 and result.npde < 0.005
+
+
+def fresh_npde(sensors, centres, seed):
+    """Eq. (9) of a layout on 5x as many fresh samples of the same patches (another seed): what a user gets."""
+    return score_layout(NPDEEvaluator(patches_region(centres, per_patch=750, seed=1000 + seed)), sensors)
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_a_patch_one_sensor_covers_ends_with_one_sensor_below_the_target(seed):
+    """Issue 15: with a target of 1 %, every seed ends with one sensor and meets the target out of sample. The
+    stop waits for the removal trial (a covered pair tries to do with one) and for the Monte-Carlo margin."""
+    centres = [(1.0, 2.0)]
+    ev = NPDEEvaluator(patches_region(centres, per_patch=2000, seed=seed))
+    result = CooperativeCMA(ev, [sensor_type()], CCConfig(stop=StopCriteria(patience=50, target_npde=0.01)),
+                            seed=seed).run()
+    assert len(result.sensors) == 1
+    assert result.npde <= 0.01 - 2 * np.sqrt(0.01 / 2000)  # the stop's margin
+    assert fresh_npde(result.sensors, centres, seed) <= 0.01
+
+
 class KeepXYApart:
     """An `apart` hook with CC's repair: cameras at least 1.0 m apart in (x, y)."""
     GAP = 1.0
@@ -231,7 +265,7 @@ def test_islands_recombine_by_replacing_the_worst_island_only_with_a_better_flee
         cc.step()
     worst = max(cc.islands, key=lambda c: c.incumbent_key)
     kept = next(c for c in cc.islands if c is not worst)
-    before, spent = worst.best_npde, cc.evaluations
+    before, spent, best_island = worst.best_npde, cc.evaluations, kept.best_npde
     assert before > 0.4  # 25 iterations in, both islands still miss a patch or two
     assert cc.recombine()
     # the replaced island's evaluations still count, beside the programme's 300 candidates and the new island's
@@ -239,7 +273,7 @@ def test_islands_recombine_by_replacing_the_worst_island_only_with_a_better_flee
     assert cc.evaluations >= spent + 300 + fresh.evaluations
     assert worst not in cc.islands and kept in cc.islands
     it, what, n, f = cc.events[-1]
-    assert (it, what) == (25, "recombine") and f < 0.05 < before  # the joined fleet sees all four patches
+    assert (it, what) == (25, "recombine") and f <= best_island - 0.25  # it sees a patch more than either island
     cc.step()  # the new island leads, and its events count from the run's start, not from its own
     assert cc.leader is not kept and cc.events[-1][:2] == (26, "best")
     for _ in range(200):
@@ -309,7 +343,8 @@ def test_the_polish_takes_no_layout_that_breaks_constraint_6():
 def test_a_polished_result_goes_on_from_where_cc_stopped():
     from twin.placement.polish import polished_result
     ev = NPDEEvaluator(patches_region(PATCHES))
-    cc = CooperativeCMA(ev, [sensor_type()], CCConfig(stop=StopCriteria(patience=10, max_evaluations=600)), seed=0)
+    cfg = CCConfig(n_initial=3, fixed_n=True, stop=StopCriteria(patience=10, max_evaluations=300))
+    cc = CooperativeCMA(ev, [sensor_type()], cfg, seed=0)  # three sensors, stopped short of covering the patches
     result = cc.run()
     out = polished_result(ev, result, sigma0=0.05, patience=10, seed=0)
     assert out.npde < result.npde - 0.05 and out.npde == pytest.approx(score_layout(ev, out.sensors))

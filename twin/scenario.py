@@ -59,14 +59,14 @@ class OptimiserSpec:
     algorithm: str = "cc"  # cc | glob | dgc | greedy
     n: int = 1  # cc: species at the start; glob, dgc: the fixed number of sensors
     fixed_n: bool = False  # cc: keep n fixed (Alg. 1 lines 15-21 off)
-    sigma0: float = 0.3  # initial CMA-ES step, fraction of the search box
-    gamma: float = 0.05  # anti-contraction floor, fraction of the search box (Alg. 1 lines 12-13)
+    sigma0: list[float] = field(default_factory=lambda: [1.0, 45.0])  # initial CMA-ES step, [m, degrees]
+    gamma: list[float] = field(default_factory=lambda: [0.05, 2.0])  # anti-contraction floor (Alg. 1 lines
+    #                                                                 12-13), [m, degrees]
     floor: str = "std"  # what γ bounds: "std" (σ√C_ii) or "variance" (σ²C_ii, as printed)
     offspring: int = 8  # λ of each species' (1+λ)-CMA-ES
     stagnation_improvement: float = 0.025  # T_i, relative
     stagnation_window: float = 5.0  # I = window x n iterations
     contribution_factor: float = 0.25  # T_c = factor / n
-    npde_tolerance: float = 0.0  # NPDE that counts as covered; below it fewer sensors win (0 = paper)
     species_init: str = "random"  # new species: "random" (paper) or "aimed" at the worst-covered samples
     populations: int = 1  # cc: independent runs of Alg. 1 stepped together, the best one wins (1 = paper)
     recombine_every: int = 0  # cc: every this many iterations the best fleet of all runs' poses restarts the worst
@@ -79,7 +79,8 @@ class OptimiserSpec:
     #                           at a time, the others held, and polish again (placement/reseat.py; [] = none)
     patience: int = 50  # stop when the best has not improved over this many iterations
     max_evaluations: int | None = None  # stop after this many candidate evaluations
-    target_npde: float | None = None  # stop when the best NPDE reaches this
+    target_npde: float | None = None  # the NPDE asked for: layouts below it count as covered (fewer sensors win
+    #                                   among them) and CC stops there (with a margin, cc.CooperativeCMA.target_met)
     combination: str = "max"  # f_c: "max" (eq. 8) or "pnorm" ([9])
     p: float = 2.0  # exponent of the p-norm combination
 
@@ -155,8 +156,10 @@ def validate(s: Scenario, *, file) -> None:
 def optimiser_checks(o: OptimiserSpec, need) -> None:
     """The optimiser's checks that 2D and 3D scenarios share (each checks its own `algorithm`)."""
     need(o.n >= 1, "optimiser.n", f"must be >= 1, got {o.n}")
-    need(o.sigma0 > 0, "optimiser.sigma0", "must be > 0")
-    need(o.gamma >= 0, "optimiser.gamma", "must be >= 0")
+    need(len(o.sigma0) == 2 and all(0 < v < math.inf for v in o.sigma0), "optimiser.sigma0",
+         f"must be [metres, degrees], both > 0, got {o.sigma0}")
+    need(len(o.gamma) == 2 and all(0 <= v < math.inf for v in o.gamma), "optimiser.gamma",
+         f"must be [metres, degrees], both >= 0, got {o.gamma}")
     need(o.floor in ("std", "variance"), "optimiser.floor", f"must be 'std' or 'variance', got {o.floor!r}")
     need(o.species_init in ("random", "aimed"), "optimiser.species_init", "must be 'random' or 'aimed'")
     need(o.offspring >= 1, "optimiser.offspring", "must be >= 1")
@@ -173,7 +176,8 @@ def optimiser_checks(o: OptimiserSpec, need) -> None:
     need(o.patience >= 1, "optimiser.patience", "must be >= 1")
     need(o.combination in ("max", "pnorm"), "optimiser.combination", f"must be 'max' or 'pnorm', got {o.combination!r}")
     need(o.p >= 1, "optimiser.p", "must be >= 1")
-    need(0 <= o.npde_tolerance < 1, "optimiser.npde_tolerance", "must lie in [0, 1)")
+    need(o.target_npde is None or 0 <= o.target_npde < 1, "optimiser.target_npde",
+         f"must be null or lie in [0, 1), got {o.target_npde}")
 
 
 def scenario_summary(s) -> str:

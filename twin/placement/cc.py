@@ -17,7 +17,7 @@ import numpy as np
 from .cmaes import OnePlusLambdaCMA
 from .cost import CachedNetwork, NPDEEvaluator, Sensor
 from .result import PlacedSensor, PlacementResult, score_layout
-from .species import SensorType
+from .species import SensorType, unit_steps
 
 
 @dataclass(frozen=True)
@@ -30,8 +30,11 @@ class StopCriteria:
     target_npde: float | None = None
     max_iterations: int | None = None
 
-    def reason(self, *, since_best: int, evaluations: int, best: float, iteration: int) -> str:
-        if self.target_npde is not None and best <= self.target_npde:
+    def reason(self, *, since_best: int, evaluations: int, best: float, iteration: int,
+               target_met: bool | None = None) -> str:
+        """The rule that fires, or "". `target_met`, when given, decides the target (CC's own rule) instead of
+        `best <= target_npde`."""
+        if (self.target_npde is not None and best <= self.target_npde) if target_met is None else target_met:
             return "target"
         if since_best >= self.patience:
             return "no-improvement"
@@ -46,8 +49,9 @@ class StopCriteria:
 class CCConfig:
     """Alg. 1's parameters. Defaults are the paper's 2D values (Sec. VI-A)."""
 
-    sigma0: float = 0.3  # initial step, in the normalised box
-    gamma: float = 0.05  # anti-contraction floor (lines 12-13), normalised units
+    # Physical units, (m, degrees): positions and angles of every sensor type alike (Species.unit_steps).
+    sigma0: tuple[float, float] = (1.0, 45.0)  # initial step
+    gamma: tuple[float, float] = (0.05, 2.0)  # anti-contraction floor (lines 12-13)
     floor: str = "std"  # γ bounds σ√C_ii ("std") or, as printed, σ²C_ii ("variance"); see BUILD_NOTES.md
     lambda_: int = 8  # offspring per species and iteration (4 + 3 ln N for N = 4; the paper does not say)
     n_initial: int = 1  # species at line 1
@@ -55,10 +59,6 @@ class CCConfig:
     stagnation_improvement: float = 0.025  # T_i: relative improvement required ...
     stagnation_window: float = 5.0  # ... over I = window * n iterations
     contribution_factor: float = 0.25  # T_c = factor / n (paper: 1/(4n))
-    # Beyond the paper: an NPDE at or below `npde_tolerance` counts as covered; among covered layouts the one
-    # with fewer sensors wins, and a stagnating covered network tries to drop its weakest species (a removal
-    # trial) instead of adding one. 0 = the paper's rule (lowest NPDE wins, ties to fewer sensors).
-    npde_tolerance: float = 0.0
     # Beyond the paper: "aimed" starts a new species (line 20) facing a sample the network covers worst,
     # drawn in proportion to its error (eq. 7); "random" is the paper's select_random.
     species_init: str = "random"
@@ -72,8 +72,9 @@ class Species:
                  rng: np.random.Generator):
         self.key = key
         self.type = sensor_type
-        self.es = OnePlusLambdaCMA(sensor_type.to_unit(params0), sigma0=config.sigma0, lambda_=config.lambda_,
-                                   gamma=config.gamma, floor=config.floor, periodic=sensor_type.periodic, rng=rng)
+        sigma0, gamma = (unit_steps(sensor_type, v) for v in (config.sigma0, config.gamma))
+        self.es = OnePlusLambdaCMA(sensor_type.to_unit(params0), sigma0=sigma0, lambda_=config.lambda_,
+                                   gamma=gamma, floor=config.floor, periodic=sensor_type.periodic, rng=rng)
 
     def sensor(self, unit: np.ndarray) -> Sensor:
         return Sensor(self.type.camera, self.type.X_WC(self.type.from_unit(unit)))
@@ -273,17 +274,13 @@ class CooperativeCMA(_Run):
         self._since_best += 1
         if current < self._best_network:
             self._best_network, self._since_best = current, min(self._since_best, 0)
-        key = self._incumbent_key(current)
-        contrib = self.contributions() if key < self._best_key else None  # eq. (11), once per candidate best
-        if contrib is not None and self._feasible(contrib):
-            self.best_npde, self._best_key, self._since_best = current, key, min(self._since_best, 0)
-            self.best_layout = self._snapshot(contrib)
-            self.events.append((self.iteration, "best", len(self.population), current))
+        self._consider(current)
         self.history.append([self.evaluations, min(self.best_npde, 1.0)])
         if self.on_iteration is not None:
             self.on_iteration(self)
         self.stop_reason = cfg.stop.reason(since_best=self._since_best, evaluations=self.evaluations,
-                                           best=self.best_npde, iteration=self.iteration)
+                                           best=self.best_npde, iteration=self.iteration,
+                                           target_met=self.target_met())
         if self.stop_reason:
             return True
         if not cfg.fixed_n and self._stagnating(self._npde_by_iteration, self._last_change):  # line 15
@@ -293,10 +290,12 @@ class CooperativeCMA(_Run):
             for sp in weak:
                 self._remove_species(sp)  # lines 16-17: 𝔓 and 𝔋 lose the unproductive species
                 self.events.append((self.iteration, "remove", len(self.population), current))
-            # Beyond the paper (npde_tolerance > 0): once the incumbent covers the region, a stagnating
-            # network tries, once per incumbent, to do with one sensor fewer: it drops its weakest species
-            # if none was weak, does not grow back at once, and gets two patience windows to succeed.
-            incumbent_covered = cfg.npde_tolerance > 0 and self.best_npde <= cfg.npde_tolerance
+            if weak:  # the smaller network is scored before a species is added (it may be the best yet)
+                self._consider(self.network_npde())
+            # Beyond the paper (with a target): once the incumbent meets the target, a stagnating network
+            # tries, once per incumbent, to do with one sensor fewer: it drops its weakest species if none
+            # was weak, does not grow back at once, and gets two patience windows to succeed.
+            incumbent_covered = self.best_npde <= self.tolerance
             shrink = incumbent_covered and self._trial_for != self._best_key and \
                 len(self.population) + len(weak) > 1
             if shrink:
@@ -307,9 +306,10 @@ class CooperativeCMA(_Run):
                 self._trial_for, self._since_best = self._best_key, -cfg.stop.patience
             for sp in self.population:  # lines 18-19: diversification
                 sp.es.double_step()
-            covered = cfg.npde_tolerance > 0 and self.network_npde() <= cfg.npde_tolerance
+            covered = self.network_npde() <= self.tolerance
             if not (covered or shrink) and self._add_species():  # lines 20-21
                 self.events.append((self.iteration, "add", len(self.population), current))
+                self._consider(self.network_npde())
             self._npde_by_iteration[-1] = self.network_npde()
             self._last_change = self.iteration
         return False
@@ -329,7 +329,7 @@ class CooperativeCMA(_Run):
         self._best_network = current
         if self.best_layout:
             self.best_npde = score_layout(evaluator, self.best_layout)
-            self._best_key = (max(self.best_npde, self.config.npde_tolerance), len(self.best_layout), self.best_npde)
+            self._best_key = (max(self.best_npde, self.tolerance), len(self.best_layout), self.best_npde)
 
     def remove_species_of(self, sensor_type: SensorType, keep: int) -> list[Species]:
         """Keep at most `keep` species of a type (a robot of it failed): the least contributing ones go."""
@@ -362,9 +362,44 @@ class CooperativeCMA(_Run):
         """The incumbent's place in the order of layouts (`_incumbent_key`); (inf, inf, inf) without one."""
         return self._best_key
 
+    @property
+    def tolerance(self) -> float:
+        """The NPDE that counts as covered: the target (`stop.target_npde`), -1 without one (then no layout is
+        covered and the paper's order holds: lowest NPDE, ties to fewer sensors)."""
+        target = self.config.stop.target_npde
+        return -1.0 if target is None else target
+
+    def target_met(self) -> bool:
+        """The stop at the target (Alg. 1 line 3, 3D: NPDE below 1 %), beyond the paper in two ways:
+        - the incumbent is below the target by twice the Monte-Carlo error of eq. (9) at the target,
+          2 sqrt(t / m) (the errors lie in [0, 1], so their variance is at most t), so that fresh samples see
+          it meet the target too;
+        - it has one sensor, or its removal trial (one sensor fewer) has had a patience window and failed."""
+        target = self.config.stop.target_npde
+        if target is None or not self.best_layout:
+            return False
+        margin = 2.0 * math.sqrt(target / self.evaluator.region.size)
+        tried = len(self.best_layout) == 1 or (self._trial_for == self._best_key and self._since_best >= 0)
+        return self.best_npde <= target - margin and tried
+
     def _incumbent_key(self, npde_value: float) -> tuple[float, int, float]:
-        """Order of layouts: NPDE clipped at the tolerance, then fewer sensors, then NPDE."""
-        return (max(npde_value, self.config.npde_tolerance), len(self.population), npde_value)
+        """Order of layouts: NPDE clipped at the target, then fewer sensors, then NPDE."""
+        return (max(npde_value, self.tolerance), len(self.population), npde_value)
+
+    def _consider(self, current: float) -> bool:
+        """Beyond the paper's bookkeeping: every network 𝔋 that is scored (line 14, and after lines 16-17 and
+        20-21 change it) becomes the incumbent if it is better in the order of layouts and meets (6). Recording
+        only line 14's network loses the one left by a removal when a species is added in the same step."""
+        key = self._incumbent_key(current)
+        if key >= self._best_key:
+            return False
+        contrib = self.contributions()  # eq. (11), once per candidate best
+        if not self._feasible(contrib):
+            return False
+        self.best_npde, self._best_key, self._since_best = current, key, min(self._since_best, 0)
+        self.best_layout = self._snapshot(contrib)
+        self.events.append((self.iteration, "best", len(self.population), current))
+        return True
 
     def _feasible(self, contrib: dict[int, float]) -> bool:
         """Constraint (6) on 𝔋 when the number of sensors is free; any network when it is fixed."""

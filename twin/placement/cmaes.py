@@ -1,6 +1,7 @@
 """The elitist (1+λ)-CMA-ES of one species (Igel, Hansen, Roth 2007), with Alg. 1's anti-contraction floor.
 
-Works in the species' normalised parameter box [0, 1]^N (so σ and γ are fractions of the search range).
+Works in the species' normalised parameter box [0, 1]^N (so σ and γ are fractions of the search range; both may
+be given per coordinate).
 Update rules: `../shared/reference/one-plus-lambda-cma.md`; the same as DEAP's `StrategyOnePlusLambda`, which
 the paper used. Ask/tell: `ask()` returns λ candidates, `tell()` takes their fitnesses (lower is better).
 """
@@ -14,8 +15,9 @@ import numpy as np
 class OnePlusLambdaCMA:
     """State of one species: parent h, step σ, covariance C, evolution path p_c, smoothed success p_succ.
 
-    x0: (N,) initial parent in [0, 1]^N; sigma0: initial step (paper: 0.3); lambda_: offspring per generation;
-    gamma: Alg. 1 lines 12-13, the floor under the search distribution (0 disables it), applied to
+    x0: (N,) initial parent in [0, 1]^N; sigma0: initial step (paper: 0.3), a number or (N,) per coordinate
+        (then σ starts at its largest entry and C at diag((sigma0 / σ)²)); lambda_: offspring per generation;
+    gamma: Alg. 1 lines 12-13, the floor under the search distribution (0 disables it), a number or (N,), applied to
         every per-coordinate standard deviation σ√C_ii (`floor="std"`, the default) or, literally as
         printed in the paper, to every diagonal entry of σ²C (`floor="variance"`); see BUILD_NOTES.md;
     periodic: (N,) bool, dimensions that wrap (an angle) instead of being clipped to the box.
@@ -26,11 +28,12 @@ class OnePlusLambdaCMA:
         self.x = np.asarray(x0, dtype=float).copy()
         n = self.dim = len(self.x)
         self.lambda_ = int(lambda_)
-        self.sigma = float(sigma0)
-        self.C = np.eye(n)
-        self.A = np.eye(n)
+        steps = np.broadcast_to(np.asarray(sigma0, float), (n,))
+        self.sigma = float(steps.max())
+        self.C = np.diag((steps / self.sigma) ** 2)
+        self.A = np.diag(steps / self.sigma)
         self.pc = np.zeros(n)
-        self.gamma = float(gamma)
+        self.gamma = np.broadcast_to(np.asarray(gamma, float), (n,)).copy()
         if floor not in ("std", "variance"):
             raise ValueError(f"floor must be 'std' or 'variance', got {floor!r}")
         self.floor = floor

@@ -13,16 +13,17 @@ import numpy as np
 from .cc import StopCriteria
 from .cost import NPDEEvaluator, Sensor
 from .result import PlacedSensor, PlacementResult, score_layout
-from .species import JointParams, SensorType
+from .species import JointParams, SensorType, unit_steps
 
 
-def run_glob(evaluator: NPDEEvaluator, sensor_types: Sequence[SensorType], *, seed: int, sigma0: float = 0.3,
+def run_glob(evaluator: NPDEEvaluator, sensor_types: Sequence[SensorType], *, seed: int,
+             sigma0: tuple[float, float] = (1.0, 45.0),
              stop: StopCriteria = StopCriteria(), popsize: int | None = None,
              initial_params: Sequence[np.ndarray] | None = None) -> PlacementResult:
     """Minimise eq. (9) over the concatenated parameters of `sensor_types` (one entry per sensor).
 
     Sensors start where CC's species would (each type's `sample_initial`); pycma's own box handling keeps
-    them in [0, 1]. The run stops by `stop` counted in CMA-ES generations.
+    them in [0, 1]. `sigma0` is the initial step in (m, degrees), as CC's. The run stops by `stop` counted in CMA-ES generations.
     """
     t0 = time.perf_counter()
     rng = np.random.default_rng(seed)
@@ -32,10 +33,10 @@ def run_glob(evaluator: NPDEEvaluator, sensor_types: Sequence[SensorType], *, se
         initial_params = [t.sample_initial(rng) for t in types]
     x0 = joint.encode(initial_params)
     opts = {"bounds": [0.0, 1.0], "seed": int(rng.integers(1, 2**31 - 1)), "verbose": -9,
-            "CMA_stds": None, "tolfun": 0, "tolx": 0, "tolfunhist": 0, "tolstagnation": 10**9}
+            "CMA_stds": np.concatenate([unit_steps(t, sigma0) for t in types]), "tolfun": 0, "tolx": 0, "tolfunhist": 0, "tolstagnation": 10**9}
     if popsize is not None:
         opts["popsize"] = popsize
-    es = cma.CMAEvolutionStrategy(x0, sigma0, opts)
+    es = cma.CMAEvolutionStrategy(x0, 1.0, opts)
 
     decode = joint.decode
 

@@ -12,10 +12,11 @@ import numpy as np
 from .cc import StopCriteria
 from .cost import NPDEEvaluator, Sensor, relative_contribution
 from .result import PlacedSensor, PlacementResult
-from .species import SensorType
+from .species import SensorType, unit_steps
 
 
-def run_greedy(evaluator: NPDEEvaluator, sensor_types: Sequence[SensorType], *, seed: int, sigma0: float = 0.3,
+def run_greedy(evaluator: NPDEEvaluator, sensor_types: Sequence[SensorType], *, seed: int,
+               sigma0: tuple[float, float] = (1.0, 45.0),
                contribution_factor: float = 0.25, target_npde: float | None = None,
                stop: StopCriteria = StopCriteria(), max_sensors: int | None = None) -> PlacementResult:
     """Add sensors until the NPDE reaches `target_npde`, the fleet is used up, or the next sensor's relative
@@ -46,8 +47,8 @@ def run_greedy(evaluator: NPDEEvaluator, sensor_types: Sequence[SensorType], *, 
             def f(u, t=t):
                 d = evaluator.density(Sensor(t.camera, t.X_WC(t.from_unit(u))))
                 return evaluator.npde_of_partial(evaluator.combination.add(partial, d)), d
-            es = cma.CMAEvolutionStrategy(t.to_unit(t.sample_initial(rng)), sigma0,
-                                          {"bounds": [0.0, 1.0], "seed": int(rng.integers(1, 2**31 - 1)),
+            es = cma.CMAEvolutionStrategy(t.to_unit(t.sample_initial(rng)), 1.0,
+                                          {"bounds": [0.0, 1.0], "CMA_stds": unit_steps(t, sigma0), "seed": int(rng.integers(1, 2**31 - 1)),
                                            "verbose": -9, "tolfun": 0, "tolx": 0, "tolfunhist": 0,
                                            "tolstagnation": 10**9})
             t_best, since = (np.inf, None, None), 0

@@ -82,6 +82,14 @@ class SensorType(abc.ABC):
         return [float(v) for v in X[:3, 3]], [float(math.degrees(a)) for a in rpy]
 
 
+def unit_steps(sensor_type: SensorType, steps_m_deg: tuple[float, float]) -> np.ndarray:
+    """A step given in physical units, (m, degrees), as a fraction of each parameter's range (the normalised
+    box CMA-ES works in): the periodic parameters are angles, the others lengths."""
+    metres, degrees = steps_m_deg
+    physical = np.where(sensor_type.periodic, math.radians(degrees), metres)
+    return physical / (sensor_type.upper - sensor_type.lower)
+
+
 class JointParams:
     """Several sensors' parameters as one vector of their concatenated normalised boxes, for the optimisers that
     move every sensor at once (Glob, the polish)."""
