@@ -71,9 +71,6 @@ def bench_3d_backends(names=("museum", "warehouse")) -> None:
     from twin.pipeline3d import build_problem3d
     for name in names:
         path = ROOT / "scenarios" / f"{name}.yaml"
-        if name == "warehouse" and not (ROOT.parent / "shared").exists():
-            print(f"{name}: skipped, ../shared is not beside the checkout")
-            continue
         rates = {}
         for backend in ("embree", "render"):
             problem = build_problem3d(load_scenario(path), seed=0, backend=backend)

@@ -3,6 +3,14 @@
 building/building.sdf: a damaged building bay (Sec. VI-B, Fig. 5): a 0.5 m square column 3 m tall, leaning
 4 degrees, under a broken ceiling slab, with rubble around its base and a fallen slab; the walls of the bay.
 car_door_room/car_door_room.sdf: the room of Sec. VII (Fig. 8): a car door standing behind cardboard boxes.
+
+The awkward scenes of the robustness suite (issue 15), each a room with a 0.6 m x 0.4 m picture (or an object):
+single_picture/single_picture.sdf: one picture on a wall, nothing else.
+picture_partition/picture_partition.sdf: the same, with a freestanding partition beside the picture.
+edge_of_reach/edge_of_reach.sdf: a picture high on a tall wall (its centre 3.3 m up).
+raised_floor/raised_floor.sdf: the whole room on a slab whose top is at z = 0.3, a crate standing on it.
+two_parts/two_parts.sdf: two pictures 4.4 m apart on one wall.
+(museum/museum.sdf is written by hand; warehouse/ and collapsed_industrial/ hold real scenes with their licences.)
 """
 from __future__ import annotations
 
@@ -66,7 +74,77 @@ def car_door_room() -> str:
     return model("car_door_room", "The room of Sec. VII: a car door behind boxes (scenarios/car_door_room.yaml).", b)
 
 
+# --- the awkward scenes of the robustness suite (issue 15); scenarios/<name>.yaml say what each tests ---------
+
+WALL, PICTURE = (0.9, 0.9, 0.86, 1), (0.2, 0.35, 0.7, 1)
+PICTURE_SIZE = (0.6, 0.02, 0.4)  # m: width (x), depth off the wall (y), height (z)
+
+
+def room(size_x: float, size_y: float, height: float, *, floor_top: float = 0.0, slab: float = 0.1) -> str:
+    """A floor slab `slab` m thick with its top at z = floor_top, and four walls 0.2 m thick and `height` m tall
+    standing on it, around an inner size_x x size_y m centred at the origin (inner faces at x = ±size_x / 2,
+    y = ±size_y / 2)."""
+    hx, hy, zc = size_x / 2, size_y / 2, floor_top + height / 2
+    b = box("floor", (size_x + 0.4, size_y + 0.4, slab), (0, 0, floor_top - slab / 2), rgba=(0.5, 0.47, 0.43, 1))
+    b += box("wall_n", (size_x + 0.4, 0.2, height), (0, hy + 0.1, zc), rgba=WALL)
+    b += box("wall_s", (size_x + 0.4, 0.2, height), (0, -hy - 0.1, zc), rgba=WALL)
+    b += box("wall_e", (0.2, size_y, height), (hx + 0.1, 0, zc), rgba=WALL)
+    b += box("wall_w", (0.2, size_y, height), (-hx - 0.1, 0, zc), rgba=WALL)
+    return b
+
+
+def picture(name: str, x: float, z: float, wall_y: float) -> str:
+    """A picture (a thin box, PICTURE_SIZE) hung on a wall whose inner face is the plane y = wall_y (north wall),
+    its centre at (x, z): its face towards the room is the plane y = wall_y - 0.02."""
+    w, d, h = PICTURE_SIZE
+    return box(name, (w, d, h), (x, wall_y - d / 2, z), rgba=PICTURE)
+
+
+def single_picture() -> str:
+    """A 6 m x 5 m room, walls 3 m tall; one picture on the north wall (y = 2.5), its centre 1.5 m up."""
+    b = room(6.0, 5.0, 3.0) + picture("picture", 0.0, 1.5, 2.5)
+    return model("single_picture", "A room with one picture on a wall (scenarios/single_picture.yaml).", b)
+
+
+def picture_partition() -> str:
+    """single_picture's room and picture, and a freestanding partition 1.2 m wide, 2 m tall and 0.1 m thick
+    beside the picture, perpendicular to its wall: x in [0.45, 0.55], y in [1.25, 2.45] (5 cm off the wall)."""
+    b = room(6.0, 5.0, 3.0) + picture("picture", 0.0, 1.5, 2.5)
+    b += box("partition", (0.1, 1.2, 2.0), (0.5, 1.85, 1.0), rgba=(0.55, 0.6, 0.55, 1))
+    return model("picture_partition", "A picture, a partition beside it (scenarios/picture_partition.yaml).", b)
+
+
+def edge_of_reach() -> str:
+    """A 6 m x 5 m room with walls 4.2 m tall; one picture on the north wall (y = 2.5), its centre 3.3 m up."""
+    b = room(6.0, 5.0, 4.2) + picture("picture", 0.0, 3.3, 2.5)
+    return model("edge_of_reach", "A picture high on a tall wall (scenarios/edge_of_reach.yaml).", b)
+
+
+def raised_floor() -> str:
+    """single_picture's room raised onto a 0.3 m slab (its top at z = 0.3, its bottom at z = 0): walls 3 m tall
+    standing on it, and a crate 0.6 m x 0.4 m x 0.6 m on it, x in [-0.3, 0.3], y in [1.3, 1.7], z in
+    [0.3, 0.9] (its front face the plane y = 1.3)."""
+    b = room(6.0, 5.0, 3.0, floor_top=0.3, slab=0.3)
+    b += box("crate", (0.6, 0.4, 0.6), (0.0, 1.5, 0.6), rgba=(0.6, 0.3, 0.2, 1))
+    return model("raised_floor", "A room on a raised slab, top at z = 0.3 (scenarios/raised_floor.yaml).", b)
+
+
+def two_parts() -> str:
+    """A 7 m x 5 m room, walls 3 m tall; two pictures on the north wall (y = 2.5), centres at x = -2.2 and
+    x = 2.2, 1.5 m up."""
+    b = room(7.0, 5.0, 3.0) + picture("picture_w", -2.2, 1.5, 2.5) + picture("picture_e", 2.2, 1.5, 2.5)
+    return model("two_parts", "Two pictures at the two ends of a wall (scenarios/two_parts.yaml).", b)
+
+
+SUITE = {"single_picture": single_picture, "picture_partition": picture_partition, "edge_of_reach": edge_of_reach,
+         "raised_floor": raised_floor, "two_parts": two_parts}
+
+
 if __name__ == "__main__":
     (HERE / "building" / "building.sdf").write_text(building())
     (HERE / "car_door_room" / "car_door_room.sdf").write_text(car_door_room())
-    print("wrote building/building.sdf and car_door_room/car_door_room.sdf")
+    for name, make in SUITE.items():
+        (HERE / name).mkdir(exist_ok=True)
+        (HERE / name / f"{name}.sdf").write_text(make())
+    print("wrote building/building.sdf, car_door_room/car_door_room.sdf and "
+          + ", ".join(f"{name}/{name}.sdf" for name in SUITE))

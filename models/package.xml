@@ -6,4 +6,7 @@
   <description>Environment and robot models of twin (SDF/URDF with OBJ meshes).</description>
   <maintainer email="twin@localhost">twin</maintainer>
   <license>BSD-3-Clause</license>
+  <!-- Two real scenes are not ours; each LICENSE.txt beside its mesh gives the source and the attribution. -->
+  <license>MIT-0</license>  <!-- warehouse/env.obj: aws-robotics/aws-robomaker-small-warehouse-world -->
+  <license>CC-BY-3.0</license>  <!-- collapsed_industrial/env.obj: osrf/gazebo_models, by Nate Koenig -->
 </package>

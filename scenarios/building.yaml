@@ -2,10 +2,13 @@
 # props up a broken ceiling slab among rubble. The region is what the virtual camera sees inside a box around
 # the column, at 0.5 Mpx/m² on every surface; a Kinect reaches that only within sqrt(531²/0.5e6) = 0.75 m of a
 # surface (and no closer than its 0.5 m minimum range). 4 ground + 4 aerial robots.
-# The Kinects are mounted in portrait (camera_roll_deg: 90): the column is tall and 0.5 m wide, so a landscape
-# footprint wastes its width beside the column; two of the ground Kinects look up 40 deg to reach above the
-# bottom band. The box stops 10 cm under the slab: the column is the region, not the ceiling.
-# (Level landscape Kinects and a box up to the slab: CC 0.40, see BUILD_NOTES.md.)
+# The paper's mount (Sec. VI-B): every Kinect level and in landscape (camera_tilt_deg 0, camera_roll_deg 0),
+# and the region all that the virtual camera sees in the box around the column, up to the slab (its underside,
+# at z = 3.0, is in the box). On this mount plain CC got 0.40 (BUILD_NOTES.md, "Table II, building as it
+# was", before the islands, the polish and the re-seat): level ground Kinects reach only the column's bottom
+# band. The mount that brought CC to ~0.1 (portrait Kinects, two ground Kinects tilted up 40 deg, the box cut
+# 10 cm under the slab) is scenarios/building_portrait.yaml; the optimiser below was tuned on it (the figures
+# in its comments are that mount's).
 name: building
 description: "Sec. VI-B damaged building: leaning column in a bounding box, 0.5 Mpx/m², 4 ground + 4 aerial"
 seed: 0
@@ -17,30 +20,23 @@ virtual_camera:  # across a corner of the column, seeing two of its faces
   pose: {xyz: [-1.6, -2.2, 1.6], look_at: [1.0, 0.4, 1.4]}
 region:
   density: 500000.0  # px/m²
-  box: [0.6, -0.1, 0.03, 1.4, 0.9, 2.9]  # m, around the column (above the floor, under the slab)
+  box: [0.6, -0.1, 0.03, 1.4, 0.9, 3.0]  # m, around the column (above the floor, up to the slab)
   samples: 2000
 fleet:
   - type: ground
-    count: 2
+    count: 4
     camera: {focal: 531.0, pixel_size: [1.0, 1.0], fov_deg: [62.0, 48.0], range: [0.5, 5.0], resolution: [640, 480]}
     camera_height: 0.45
-    camera_tilt_deg: 0.0
-    camera_roll_deg: 90.0
+    camera_tilt_deg: 0.0  # level, as in the paper
+    camera_roll_deg: 0.0  # landscape
     xy_bounds: [[-4.8, -3.8], [4.8, 3.8]]
-    starts: [[-4.0, -3.2, 90.0], [-3.0, -3.2, 90.0]]
-  - type: ground
-    count: 2
-    camera: {focal: 531.0, pixel_size: [1.0, 1.0], fov_deg: [62.0, 48.0], range: [0.5, 5.0], resolution: [640, 480]}
-    camera_height: 0.45
-    camera_tilt_deg: 40.0
-    camera_roll_deg: 90.0
-    xy_bounds: [[-4.8, -3.8], [4.8, 3.8]]
-    starts: [[-2.0, -3.2, 90.0], [-1.0, -3.2, 90.0]]
+    starts: [[-4.0, -3.2, 90.0], [-3.0, -3.2, 90.0], [-2.0, -3.2, 90.0], [-1.0, -3.2, 90.0]]
   - type: aerial
     count: 4
     camera: {focal: 531.0, pixel_size: [1.0, 1.0], fov_deg: [62.0, 48.0], range: [0.5, 5.0], resolution: [640, 480]}
     camera_height: 0.1
-    camera_roll_deg: 90.0
+    camera_tilt_deg: 0.0
+    camera_roll_deg: 0.0
     z_bounds: [0.5, 2.7]
     xy_bounds: [[-4.8, -3.8], [4.8, 3.8]]
     starts: [[2.4, -3.2, 1.0, 90.0], [3.4, -3.2, 1.0, 90.0], [4.4, -3.2, 1.0, 90.0], [2.4, -2.2, 1.0, 90.0]]
@@ -63,11 +59,11 @@ optimiser:
   # (BUILD_NOTES.md, "Session 8"); its candidates look from up to 60 deg off the surface's normal ("Session 9")
   polish_reseat: [ground]
   polish_patience: 100
-  polish_sigma: 0.005
   polish_popsize: 28
   patience: 100
   target_npde: 0.01
 mission:
   # 10 cm between robot bodies (the default is 15 cm): eight robots crowd two 0.5 m faces of the column; on the
-  # known map CC gets 0.15-0.19 with 10 cm and 0.19-0.20 with 15 cm (seeds 0-2, BUILD_NOTES.md)
+  # known map CC gets 0.15-0.19 with 10 cm and 0.19-0.20 with 15 cm (seeds 0-2, BUILD_NOTES.md; measured on
+  # the portrait mount, building_portrait.yaml)
   robot_margin: 0.1

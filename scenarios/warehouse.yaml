@@ -1,12 +1,13 @@
 # A real scene nobody here authored: the AWS RoboMaker small warehouse (MIT-0), flattened to one OBJ without
-# normals, from ../shared/environments (present beside the checkout for tests and benchmarks only; twin itself
-# never needs it). Region: the pallet stack ClutteringC_01_027 (its suggested box and camera, scene.json).
+# normals, in models/warehouse/ (LICENSE.txt beside it says where it comes from and how it was converted;
+# summary.txt and scene.json describe it). Region: the pallet stack ClutteringC_01_027 (its suggested box and
+# camera, scene.json).
 name: warehouse
 description: "Real scene: AWS small warehouse, pallet stack seen by a virtual camera; 2 ground + 2 aerial"
 seed: 0
 environment:
   models:
-    - file: ../../shared/environments/aws_small_warehouse_pallets/env.obj
+    - file: package://twin_models/warehouse/env.obj
       name: warehouse
       rgba: [0.7, 0.68, 0.62, 1.0]
 virtual_camera:

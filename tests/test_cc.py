@@ -30,6 +30,9 @@ def patches_region(centres, per_patch=150, seed=0):
     return Region(pts, np.tile([0.0, 0.0, 1.0], (m, 1)), np.full(m, DENSITY), area=0.36 * len(centres))
 
 
+STEP = (0.25, 18.0)  # the polish's first step in these tests, (m, degrees): 5 % of the 5 m box, 18 deg
+
+
 def sensor_type(max_count=64):
     return DownwardCamera2D(CAM, ((-0.5, -0.5), (4.5, 4.5)), (0.1, 3.0), (0.3, 0.4), BOX, max_count=max_count)
 
@@ -299,7 +302,7 @@ def test_the_polish_brings_an_offset_layout_back_over_its_patches():
     t = sensor_type()
     off = [PlacedSensor(t, np.array([cx + 0.5, cy + 0.4, 1.5, 0.0])) for cx, cy in PATCHES]
     start = score_layout(ev, off)
-    p = polish_layout(ev, off, sigma0=0.05, patience=20, seed=0)
+    p = polish_layout(ev, off, sigma0=STEP, patience=20, seed=0)
     assert start > 0.1 and p.npde < 0.01
     assert p.npde == pytest.approx(score_layout(ev, p.layout))
     nearest = sorted(min(range(3), key=lambda k: np.hypot(*(s.params[:2] - PATCHES[k]))) for s in p.layout)
@@ -318,12 +321,12 @@ def test_the_polish_never_returns_robots_closer_than_apart_allows():
     yaw = np.pi / 2  # the footprints' long sides along x
     layout = [PlacedSensor(t, np.array([0.0, 2.0, 1.5, yaw])), PlacedSensor(t, np.array([2.9, 2.0, 1.5, yaw]))]
     start = score_layout(ev, layout)
-    p = polish_layout(ev, layout, apart=apart, sigma0=0.05, patience=20, seed=1)
+    p = polish_layout(ev, layout, apart=apart, sigma0=STEP, patience=20, seed=1)
     a, b = (s.params for s in p.layout)
     assert start > 0.3 and p.npde < 0.03
     assert 2.5 <= abs(a[0] - b[0]) < 2.55  # pressed against the rule, not past it
     assert violations([t, t], [a, b], apart) == 0 and all(t.feasible(s.params) for s in p.layout)
-    free = polish_layout(ev, layout, sigma0=0.05, patience=20, seed=1)
+    free = polish_layout(ev, layout, sigma0=STEP, patience=20, seed=1)
     assert violations([t, t], [s.params for s in free.layout], apart) == 1  # the rule is what held them
     assert free.npde <= p.npde
 
@@ -335,7 +338,7 @@ def test_the_polish_takes_no_layout_that_breaks_constraint_6():
     off = [PlacedSensor(t, np.array([cx + 0.5, cy + 0.4, 1.5, 0.0])) for cx, cy in PATCHES]
     # T_c = 2 / n: no layout has each sensor contribute twice its share, the start included, so there is no
     # result (inf), and the layout handed back is the start
-    p = polish_layout(ev, off, sigma0=0.05, patience=10, contribution_factor=2.0, seed=0)
+    p = polish_layout(ev, off, sigma0=STEP, patience=10, contribution_factor=2.0, seed=0)
     assert p.npde == np.inf and p.evaluations > 10 * 3
     assert all(np.array_equal(a.params, b.params) for a, b in zip(p.layout, off))
 
@@ -346,7 +349,7 @@ def test_a_polished_result_goes_on_from_where_cc_stopped():
     cfg = CCConfig(n_initial=3, fixed_n=True, stop=StopCriteria(patience=10, max_evaluations=300))
     cc = CooperativeCMA(ev, [sensor_type()], cfg, seed=0)  # three sensors, stopped short of covering the patches
     result = cc.run()
-    out = polished_result(ev, result, sigma0=0.05, patience=10, seed=0)
+    out = polished_result(ev, result, sigma0=STEP, patience=10, seed=0)
     assert out.npde < result.npde - 0.05 and out.npde == pytest.approx(score_layout(ev, out.sensors))
     assert out.history[:len(result.history)] == result.history
     evals, f = zip(*out.history)
@@ -354,7 +357,7 @@ def test_a_polished_result_goes_on_from_where_cc_stopped():
     assert out.history[-1] == [out.evaluations, out.npde]
     assert out.events[-1] == (result.iterations, "polish", len(out.sensors), out.npde)
     assert len(out.sensors) == len(result.sensors)
-    again = polished_result(ev, result, sigma0=0.05, patience=10, seed=0)
+    again = polished_result(ev, result, sigma0=STEP, patience=10, seed=0)
     assert _without_wall_time(again) == _without_wall_time(out)  # seeded
     empty = dataclasses.replace(result, sensors=[], npde=float("inf"))
     assert polished_result(ev, empty, patience=10) is empty  # no incumbent, nothing to polish
@@ -365,7 +368,7 @@ def test_the_pipeline_polishes_only_when_asked_and_within_the_evaluation_budget(
     ev = NPDEEvaluator(patches_region(PATCHES))
     result = CooperativeCMA(ev, [sensor_type()], CCConfig(stop=StopCriteria(patience=10, max_evaluations=600)),
                             seed=0).run()
-    o = OptimiserSpec(polish_patience=0, polish_sigma=0.05)  # the scenario's defaults otherwise
+    o = OptimiserSpec(polish_patience=0, gamma=list(STEP))  # the scenario's defaults otherwise
     assert polished(ev, result, o) is result  # patience 0: no polish (the paper)
     o.polish_patience = 10
     spent = dataclasses.replace(o, max_evaluations=result.evaluations)
@@ -426,7 +429,7 @@ def test_a_polish_from_a_start_that_breaks_constraint_6_returns_only_a_layout_th
     c = [s.contribution for s in short]
     assert min(c) < 0.25 / 3
     assert contribution_shortfall(c, 0.25 / 3, f0) == pytest.approx((1 - f0) * (0.25 / 3 - min(c)))
-    p = polish_layout(ev, short, sigma0=0.05, patience=20, penalise_shortfall=True, seed=0)
+    p = polish_layout(ev, short, sigma0=STEP, patience=20, penalise_shortfall=True, seed=0)
     assert p.npde < 0.01 and p.npde == pytest.approx(score_layout(ev, p.layout))
     assert min(s.contribution for s in p.layout) >= 0.25 / 3  # the third went over patch 2
     f = [h[1] for h in p.history]
@@ -436,7 +439,7 @@ def test_a_polish_from_a_start_that_breaks_constraint_6_returns_only_a_layout_th
 def test_a_filled_result_uses_the_whole_fleet_and_does_not_depend_on_the_layouts_order():
     from twin.placement.polish import filled_result, polished_result
     ev, t, two, result = _two_of_four(PATCHES + [(2.0, 2.0)])
-    kw = dict(sigma0=0.05, patience=10, seed=0)
+    kw = dict(sigma0=STEP, patience=10, seed=0)
     out = filled_result(ev, result, [t], fill_candidates=300, **kw)
     assert len(out.sensors) == 4 and out.npde < 0.01 < result.npde
     assert out.npde == pytest.approx(score_layout(ev, out.sensors))
@@ -467,7 +470,7 @@ def test_when_the_filled_polish_never_meets_constraint_6_its_weakest_robots_are_
         return polish.Polished(layout, np.inf, 7, 1, [[4, np.inf], [7, np.inf]], best)
     monkeypatch.setattr(polish, "polish_layout", no_layout_meets_6)
     before = ev.density_evaluations
-    out = polish.filled_result(ev, result, [t], fill_candidates=50, sigma0=0.05, patience=10, seed=0)
+    out = polish.filled_result(ev, result, [t], fill_candidates=50, sigma0=STEP, patience=10, seed=0)
     assert seen == [True]
     assert len(out.sensors) == 3 and out.npde == 0.0  # the twin over patch 0 went, as Alg. 1 would drop it
     assert min(s.contribution for s in out.sensors) >= 0.25 / 3
@@ -475,7 +478,7 @@ def test_when_the_filled_polish_never_meets_constraint_6_its_weakest_robots_are_
     assert out.evaluations - result.evaluations == ev.density_evaluations - before + 7  # the fake's 7 too
     # and when dropping does not beat the start, the start stays
     best[:] = [np.array([0.0, 0.0, 1.5, 0.0])] * 4
-    kept = polish.filled_result(ev, result, [t], fill_candidates=50, sigma0=0.05, patience=10, seed=0)
+    kept = polish.filled_result(ev, result, [t], fill_candidates=50, sigma0=STEP, patience=10, seed=0)
     assert kept.npde == result.npde and len(kept.sensors) == 2
 
 
@@ -485,7 +488,7 @@ def test_the_fill_stays_within_the_evaluation_budget_and_runs_only_when_the_scen
     ev, t, two, result = _two_of_four(PATCHES + [(2.0, 2.0)])
     for cap in (400, 2000, 4000):
         before = ev.density_evaluations
-        out = polished_result(ev, result, fleet=[t], fill_candidates=1000, sigma0=0.05, patience=10,
+        out = polished_result(ev, result, fleet=[t], fill_candidates=1000, sigma0=STEP, patience=10,
                               max_evaluations=cap, seed=0)
         real = ev.density_evaluations - before
         assert out.evaluations - result.evaluations == real  # every density counted
@@ -493,7 +496,7 @@ def test_the_fill_stays_within_the_evaluation_budget_and_runs_only_when_the_scen
         # 400: the first polish spends it all; then the fill's candidates get at most half of what is left
         assert [e[1] for e in out.events[-2:]] == (["best", "polish"] if cap == 400 else ["polish", "fill"])
     assert len(out.sensors) == 4 and out.npde < 0.05 < result.npde
-    o = OptimiserSpec(polish_patience=10, polish_sigma=0.05, polish_fill=False)
+    o = OptimiserSpec(polish_patience=10, gamma=list(STEP), polish_fill=False)
     assert [e[1] for e in polished(ev, result, o, fleet=[t]).events[-1:]] == ["polish"]
     o.polish_fill = True
     filled = polished(ev, result, o, fleet=[t])
@@ -570,7 +573,7 @@ def test_the_reseat_draws_its_candidates_off_the_normal_by_its_spread(monkeypatc
         seen.append(spread)
         return draw(*args, spread=spread, **kwargs)
     monkeypatch.setattr(reseat, "candidate_poses", recorded)
-    kw = dict(sigma0=0.05, patience=5, seed=0, reseat_candidates=20, local_evaluations=12)
+    kw = dict(sigma0=STEP, patience=5, seed=0, reseat_candidates=20, local_evaluations=12)
     reseat.reseated_result(ev, result, [air, ground], ["ground"], **kw)
     reseat.reseated_result(ev, result, [air, ground], ["ground"], reseat_spread=0.25, **kw)
     assert seen == [reseat.RESEAT_SPREAD, 0.25] and reseat.RESEAT_SPREAD == pytest.approx(np.radians(60))
@@ -580,7 +583,7 @@ def test_a_reseated_result_goes_on_meets_constraint_6_and_is_seeded():
     from twin.pipeline import polished
     from twin.placement.reseat import reseated_result
     ev, air, ground, layout, result = _held_and_crowded()
-    kw = dict(sigma0=0.05, patience=10, seed=0, reseat_candidates=100, local_evaluations=30)
+    kw = dict(sigma0=STEP, patience=10, seed=0, reseat_candidates=100, local_evaluations=30)
     before = ev.density_evaluations
     out = reseated_result(ev, result, [air, ground], ["ground"], **kw)
     assert out.evaluations - result.evaluations == ev.density_evaluations - before  # every density counted
@@ -599,7 +602,7 @@ def test_a_reseated_result_goes_on_meets_constraint_6_and_is_seeded():
         capped = reseated_result(ev, result, [air, ground], ["ground"], **{**kw, "max_evaluations": cap})
         assert capped.evaluations - result.evaluations == ev.density_evaluations - before <= cap + 11 * 3
     # the pipeline runs it after the polish and the fill, when the scenario lists the kind
-    o = OptimiserSpec(polish_patience=10, polish_sigma=0.05)
+    o = OptimiserSpec(polish_patience=10, gamma=list(STEP))
     assert [e[1] for e in polished(ev, result, o, fleet=[air, ground]).events].count("reseat") == 0
     o.polish_reseat = ["ground"]
     assert [e[1] for e in polished(ev, result, o, fleet=[air, ground]).events][-1] == "reseat"
@@ -617,7 +620,7 @@ def test_a_reseated_result_does_not_depend_on_the_layouts_order():
               PlacedSensor(ground, np.array([patches[1][0] - 0.2, patches[1][1], 1.5, 0.0]))]
     result = dataclasses.replace(CooperativeCMA(ev, [air], CCConfig(stop=StopCriteria(patience=5)), seed=0).run(),
                                  sensors=layout, npde=score_layout(ev, layout))
-    kw = dict(sigma0=0.05, patience=5, seed=0, reseat_candidates=50, local_evaluations=30)
+    kw = dict(sigma0=STEP, patience=5, seed=0, reseat_candidates=50, local_evaluations=30)
     out = reseated_result(ev, result, [air, ground], ["ground"], **kw)
     assert out.npde < result.npde - 0.1  # patch 2 found
     for order in (layout[::-1], [layout[1], layout[0], layout[3], layout[2]]):

@@ -54,7 +54,7 @@ BAD = {
                                       "optimiser.recombine_every: must be >= 0"),
     "negative polish patience": (with_(["optimiser", "polish_patience"], -1),
                                  "optimiser.polish_patience: must be >= 0"),
-    "zero polish step": (with_(["optimiser", "polish_sigma"], 0.0), "optimiser.polish_sigma: must be > 0"),
+    "floor in one unit": (with_(["optimiser", "gamma"], [0.05]), "optimiser.gamma: must be [metres, degrees]"),
     "polish population of one": (with_(["optimiser", "polish_popsize"], 1),
                                  "optimiser.polish_popsize: must be 0 (pycma's default) or >= 2"),
     "unknown kind to re-seat": (with_(["optimiser", "polish_reseat"], ["ground", "boat"]),
@@ -96,19 +96,24 @@ def test_scenario_text_overrides_the_file(capsys):
     assert "0.15 Mpx/m²" in capsys.readouterr().out
 
 
-def test_run_then_evaluate_its_layout_gives_the_same_npde(tmp_path):
+def test_run_then_evaluate_its_layout_gives_the_same_npde(tmp_path, capsys):
     scenario = str(ROOT / "scenarios/polygon2d.yaml")
     fast = "{optimiser: {max_evaluations: 3000}, region: {samples: 800}}"
-    assert main(["run", scenario, "--scenario-text", fast, "--out", str(tmp_path / "a"), "--seed", "3",
-                 "--quiet"]) == 0
+    assert main(["run", scenario, "--scenario-text", fast, "--out", str(tmp_path / "a"), "--seed", "3"]) == 0
     res = json.loads((tmp_path / "a" / "result.json").read_text())
     assert set(res) >= {"npde", "sensors", "evaluations", "wall_time_s", "history", "seed"}
+    # what a user gets: the layout scored on 5x as many fresh samples, beside the in-sample figure
+    assert res["samples_out_of_sample"] == 4000 and 0.0 <= res["npde_out_of_sample"] <= 1.0
+    assert res["npde_out_of_sample"] != res["npde"]
+    assert (f"cc: NPDE {res['npde']:.4f} (out of sample {res['npde_out_of_sample']:.4f}, 4000 fresh samples) with"
+            in capsys.readouterr().out)
     assert res["seed"] == 3 and res["npde"] < 0.5 and (tmp_path / "a" / "layout.png").stat().st_size > 1000
     assert {"robot", "type", "xyz", "rpy_deg", "contribution"} <= set(res["sensors"][0])
     assert main(["evaluate", scenario, "--scenario-text", fast, "--layout", str(tmp_path / "a" / "result.json"),
                  "--out", str(tmp_path / "b"), "--seed", "3"]) == 0
     again = json.loads((tmp_path / "b" / "result.json").read_text())
     assert again["npde"] == pytest.approx(res["npde"], abs=1e-12)
+    assert again["npde_out_of_sample"] == pytest.approx(res["npde_out_of_sample"], abs=1e-12)
 
 
 def test_evaluate_a_hand_written_layout(tmp_path, capsys):
@@ -121,6 +126,20 @@ def test_evaluate_a_hand_written_layout(tmp_path, capsys):
     assert main(["evaluate", str(ROOT / "scenarios/polygon2d.yaml"), "--layout", str(bad),
                  "--out", str(tmp_path / "f")]) == 2
     assert "sensors[0].z: missing" in capsys.readouterr().err
+
+
+def test_a_layout_that_falls_short_says_so_on_stderr_one_line_each(tmp_path, capsys):
+    """The target missed (in-sample NPDE against optimiser.target_npde, both figures given) and a camera that
+    adds nothing (it sees only what the other sees: contribution 0 < T_c = 0.25 / 2)."""
+    layout = write(tmp_path, {"sensors": [{"x": 1.0, "y": 1.0, "z": 1.4, "theta_deg": 90},
+                                          {"x": 1.0, "y": 1.0, "z": 0.7, "theta_deg": 90}]}, "layout.yaml")
+    assert main(["evaluate", str(ROOT / "scenarios/polygon2d.yaml"), "--layout", str(layout), "--out",
+                 str(tmp_path / "e"), "--scenario-text", "{optimiser: {target_npde: 0.01}}"]) == 0
+    res = json.loads((tmp_path / "e" / "result.json").read_text())
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"twin: warning: NPDE {res['npde']:.4f} misses the target 0.01 (out of sample "
+                   f"{res['npde_out_of_sample']:.4f})",
+                   "twin: warning: camera_1 contributes 0 < T_c = 0.125 (eq. 6)"]
 
 
 def test_every_command_documents_its_options():

@@ -1,5 +1,6 @@
 """The closed loop in an initially unknown environment (twin/mission.py, `twin run --map unknown`)."""
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -28,6 +29,23 @@ def test_self_filter_drops_points_on_the_fleets_own_bodies():
                   [2.0, 0.2, 1.5],  # on the aerial robot
                   [3.0, 0.0, 1.5]])  # kept
     np.testing.assert_array_equal(self_filter(p, robots), p[[1, 3]])
+
+
+def test_the_loop_sends_no_robot_to_a_pose_that_contributes_nothing():
+    """Mission.pick_goals, which gives the loop its goals each round: of two aerial poses, the one looking at
+    the painting is a goal; the one turned away from it (eq. 11 contribution 0 < T_c) is not, and is logged."""
+    from twin.pipeline3d import build_problem3d
+    from twin.placement.result import PlacedSensor
+    from twin.scenario import load_scenario
+    problem = build_problem3d(load_scenario(MUSEUM, override_text="{region: {samples: 300}}"), seed=0)
+    mission = Mission(problem, seed=0)
+    aerial = next(t for t in problem.types if t.kind == "aerial")
+    sees = PlacedSensor(aerial, np.array([0.5, 1.7, 1.5, math.radians(90)]))
+    away = PlacedSensor(aerial, np.array([0.5, 1.7, 1.5, math.radians(270)]))
+    goals = mission.pick_goals([sees, away], problem.evaluator)
+    assert len(goals) == 1 and next(iter(goals.values())) is sees and sees.contribution == 1.0
+    assert away.contribution == 0.0
+    assert [e["event"] for e in mission.events] == ["not-driven"] and mission.events[0]["contribution"] == 0.0
 
 
 @pytest.mark.slow
@@ -62,6 +80,8 @@ def test_closed_loop_with_two_islands_recombines_on_the_map(tmp_path):
     assert main(["run", MUSEUM, "--out", str(out), "--seed", "2", "--quiet", "--scenario-text", text]) == 0
     rec = json.loads((out / "result.json").read_text())
     assert rec["complete"] and rec["collisions"] == {"robot_environment": 0, "robot_robot": 0}
+    # on the true geometry: the region's own samples (npde) and 5x as many fresh ones
+    assert rec["samples_out_of_sample"] == 5 * 400 and 0.0 <= rec["npde_out_of_sample"] <= 1.0
     recombinations = [e for e in rec["cc_events"] if e[1] == "recombine"]
     assert recombinations and all(0 <= e[3] < 0.05 for e in recombinations)
     assert rec["stop_reason"] == "target" and rec["npde"] < 0.05, rec["rounds"]

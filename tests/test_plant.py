@@ -36,6 +36,25 @@ def test_every_3d_scenario_builds_and_every_robot_renders(path):
         assert depth.shape[:2] == rgb.shape[:2]
 
 
+# the robustness suite's awkward scenes (issue 15), the two real scenes and the building's portrait variant
+SUITE_3D = ("single_picture", "picture_partition", "edge_of_reach", "raised_floor", "two_parts",
+            "collapsed_industrial", "warehouse", "building_portrait")
+
+
+def test_the_suite_is_smoke_tested_and_every_scene_file_is_in_the_repository():
+    """The smoke tests above cover every suite scene; no scenario needs a file outside the checkout (the real
+    scenes once came from ../shared), and each mesh not generated here keeps its LICENSE.txt beside it."""
+    assert set(SUITE_3D) <= {p.stem for p in SCENARIOS_3D}
+    for path in SCENARIOS_3D:
+        for m in load_scenario(path).environment.models:
+            package = "package://twin_models/"
+            f = (ROOT / "models" / m.file[len(package):] if m.file.startswith(package) else path.parent / m.file)
+            f = f.resolve()
+            assert f.is_file() and ROOT in f.parents, f"{path.name}: {m.file}"
+            if f.suffix == ".obj":
+                assert (f.parent / "LICENSE.txt").is_file(), f"{path.name}: {m.file} has no LICENSE.txt"
+
+
 def random_free_poses(problem, n, rng):
     poses = []
     while len(poses) < n:
@@ -116,6 +135,29 @@ def test_cc_places_the_museum_fleet_collision_free_with_a_small_npde(museum):
     assert sum(1 for s in r.sensors if s.sensor_type.kind == "aerial") <= 4
 
 
+def test_out_of_sample_npde3d_draws_the_region_again_with_the_same_backend(museum):
+    """The museum's region drawn afresh (5x the samples, another stream of the seed), scored with the problem's
+    visibility backend built on them: seeded, a blind layout scores 1, an unfitted layout about its in-sample
+    NPDE, and the render backend about what Embree gives."""
+    import dataclasses
+    from twin.pipeline import OUT_OF_SAMPLE
+    from twin.pipeline3d import out_of_sample_npde3d, region_samples3d
+    from twin.placement.result import PlacedSensor, score_layout
+    aerial = next(t for t in museum.types if t.kind == "aerial")
+    layout = [PlacedSensor(aerial, np.array([0.5, 1.7, 1.5, math.radians(90)]))]  # sees part of the painting
+    fresh = out_of_sample_npde3d(museum, layout)
+    assert fresh.samples == 5 * museum.region.size and fresh == out_of_sample_npde3d(museum, layout, seed=0)
+    assert out_of_sample_npde3d(museum, layout, seed=1).npde != fresh.npde
+    assert out_of_sample_npde3d(museum, []).npde == 1.0
+    in_sample = score_layout(museum.evaluator, layout)
+    assert 0.1 < in_sample < 0.95 and fresh.npde != in_sample and abs(fresh.npde - in_sample) < 0.05
+    points = region_samples3d(museum.scenario, museum.scene, museum.V, museum.F, museum.virtual_camera,
+                              museum.X_WV, seed=0, stream=OUT_OF_SAMPLE, factor=5).points_W
+    assert not {tuple(p) for p in points} & {tuple(p) for p in museum.region.points_W}
+    rendered = out_of_sample_npde3d(dataclasses.replace(museum, backend="render"), layout)
+    assert rendered.samples == fresh.samples and abs(rendered.npde - fresh.npde) < 0.02
+
+
 def test_run_writes_result_coverage_views_and_scene_html(tmp_path):
     out = tmp_path / "run"
     assert main(["run", str(ROOT / "scenarios/museum.yaml"), "--map", "known", "--out", str(out), "--seed", "3",
@@ -123,6 +165,7 @@ def test_run_writes_result_coverage_views_and_scene_html(tmp_path):
     import json
     rec = json.loads((out / "result.json").read_text())
     assert {"npde", "sensors", "evaluations", "wall_time_s", "history", "seed"} <= set(rec)
+    assert rec["samples_out_of_sample"] == 5 * 600 and 0.0 <= rec["npde_out_of_sample"] <= 1.0
     assert rec["sensors"] and all(s["type"] in ("ground", "aerial") for s in rec["sensors"])
     for s in rec["sensors"]:
         assert (out / "views" / f"{s['robot']}.png").stat().st_size > 1000
@@ -168,8 +211,8 @@ BAD_3D = {
     # the optimiser's keys are checked in 3D as in 2D (optimiser_checks)
     "unknown kind to re-seat": (lambda d: d["optimiser"].update(polish_reseat=["boat"]),
                                 "optimiser.polish_reseat: must list distinct robot kinds"),
-    "polish step not positive": (lambda d: d["optimiser"].update(polish_sigma=-1.0),
-                                 "optimiser.polish_sigma: must be > 0"),
+    "initial step not positive": (lambda d: d["optimiser"].update(sigma0=[-1.0, 45.0]),
+                                  "optimiser.sigma0: must be [metres, degrees], both > 0"),
     "no population": (lambda d: d["optimiser"].update(populations=0), "optimiser.populations: must be >= 1"),
 }
 
@@ -194,6 +237,7 @@ def test_evaluate_scores_an_existing_installation_as_the_run_did(tmp_path, capsy
                  str(tmp_path / "e"), "--seed", "5", "--scenario-text", small]) == 0
     scored = json.loads((tmp_path / "e" / "result.json").read_text())
     assert scored["npde"] == pytest.approx(ran["npde"], abs=1e-12)
+    assert scored["npde_out_of_sample"] == pytest.approx(ran["npde_out_of_sample"], abs=1e-12)
     assert all(scored["collision_free"].values())
     hand = tmp_path / "hand.yaml"
     hand.write_text(yaml.safe_dump({"sensors": [{"robot": "aerial_2", "x": 0.5, "y": 1.7, "z": 1.5,

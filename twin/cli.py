@@ -13,6 +13,32 @@ def _scenario(args):
     return load_scenario(args.scenario, override_text=args.scenario_text)
 
 
+def _start_meshcat(live: bool, port: int):
+    """Meshcat on localhost: on `port` when the run is shown live; otherwise on any free port, only for the
+    pages it writes (scene.html, replay.html), without Drake's "Meshcat listening" line."""
+    import logging
+
+    from .plant.view import connection_help, start_meshcat
+    if live:
+        meshcat = start_meshcat(port)
+        print(connection_help(meshcat), flush=True)
+        return meshcat
+    drake = logging.getLogger("drake")  # pydrake ties its C++ log level to this logger's
+    level = drake.level
+    drake.setLevel(logging.WARNING)
+    try:
+        return start_meshcat(0)
+    finally:
+        drake.setLevel(level)
+
+
+def _warn(rec: dict, scenario) -> None:
+    """A run that misses its target or holds a robot contributing less than T_c says so, one line each."""
+    from .pipeline import shortfall_warnings
+    for line in shortfall_warnings(rec, scenario.optimiser):
+        print(line, file=sys.stderr, flush=True)
+
+
 def cmd_check(args) -> int:
     from .scenario import Scenario3d, scenario_summary
     scenario = _scenario(args)
@@ -30,8 +56,8 @@ def cmd_mission(args, scenario) -> int:
     """--map unknown | PATH.bt: the closed loop (twin/mission.py); Ctrl-C writes what there is, marked incomplete."""
     from .mission import Mission, MissionError, parse_failures, write_mission_outputs
     from .perception.octomap_map import OccupancyMap
+    from .pipeline import summary_npde
     from .pipeline3d import build_problem3d
-    from .plant.view import connection_help, start_meshcat
     seed = scenario.seed if args.seed is None else args.seed
     try:
         failures = parse_failures(args.fail)
@@ -43,9 +69,7 @@ def cmd_mission(args, scenario) -> int:
         if not path.is_file() or path.suffix != ".bt":
             raise ConfigError(args.map, "--map", "must be 'known', 'unknown' or an existing OctoMap .bt file")
         initial = OccupancyMap.read(path)
-    meshcat = start_meshcat(args.meshcat_port if args.meshcat else 0)  # port 0: only for replay.html
-    if args.meshcat:
-        print(connection_help(meshcat), flush=True)
+    meshcat = _start_meshcat(args.meshcat, args.meshcat_port)
     problem = build_problem3d(scenario, seed=seed, file=args.scenario, meshcat=meshcat)
     log = (lambda *_: None) if args.quiet else (lambda text: print(text, flush=True))
     try:
@@ -67,9 +91,10 @@ def cmd_mission(args, scenario) -> int:
         print(f"twin: the mission stopped on an error; the run so far is in {out}/result.json", file=sys.stderr)
         raise
     rec = write_mission_outputs(mission, out)
+    _warn(rec, scenario)
     if not args.quiet:
         c = rec["collisions"]
-        print(f"mission: NPDE {rec['npde']:.4f} on the true geometry ({rec['npde_map']:.4f} on the map) with "
+        print(f"mission: {summary_npde(rec)} on the true geometry ({rec['npde_map']:.4f} on the map) with "
               f"{len(rec['sensors'])} robots, {rec['sim_time_s']:.0f} s simulated, {rec['wall_time_s']:.0f} s wall, "
               f"collisions {c['robot_environment']} + {c['robot_robot']} -> {out}/result.json")
     return 0
@@ -78,29 +103,28 @@ def cmd_mission(args, scenario) -> int:
 def cmd_run3d(args, scenario) -> int:
     if args.map != "known":
         return cmd_mission(args, scenario)
+    from .pipeline import summary_npde
     from .pipeline3d import build_problem3d, live_updates, run_placement3d, write_outputs3d
-    from .plant.view import TwinView, connection_help, start_meshcat
+    from .plant.view import TwinView
     seed = scenario.seed if args.seed is None else args.seed
-    # Meshcat on localhost: on the requested port when live, on any free port just for scene.html otherwise
-    meshcat = start_meshcat(args.meshcat_port if args.meshcat else 0)
-    if args.meshcat:
-        print(connection_help(meshcat), flush=True)
+    meshcat = _start_meshcat(args.meshcat, args.meshcat_port)
     problem = build_problem3d(scenario, seed=seed, backend=args.visibility, file=args.scenario, meshcat=meshcat)
     view = TwinView(problem, meshcat)
     result = run_placement3d(problem, algorithm=args.algorithm or scenario.optimiser.algorithm, seed=seed,
                              on_iteration=live_updates(problem, view) if args.meshcat else None)
     out = Path(args.out)
     rec = write_outputs3d(problem, result, out, view=view)
+    _warn(rec, scenario)
     if not args.quiet:
         robots = ", ".join(s["robot"] for s in rec["sensors"])
-        print(f"{result.algorithm}: NPDE {result.npde:.4f} with {len(rec['sensors'])} robots ({robots}), "
+        print(f"{result.algorithm}: {summary_npde(rec)} with {len(rec['sensors'])} robots ({robots}), "
               f"{result.evaluations} evaluations, {result.wall_time_s:.1f} s -> {out}/result.json")
     return 0
 
 
 def cmd_run(args) -> int:
     from .figures import layout_png
-    from .pipeline import build_problem, result_record, run_algorithm, write_json
+    from .pipeline import build_problem, result_record, run_algorithm, summary_npde, write_json
     from .scenario import Scenario3d
     scenario = _scenario(args)
     if isinstance(scenario, Scenario3d):
@@ -112,9 +136,11 @@ def cmd_run(args) -> int:
     record = result_record(problem, result)
     write_json(out / "result.json", record)
     layout_png(out / "layout.png", problem, result.sensors,
-               title=f"{scenario.name} {result.algorithm}: {len(result.sensors)} sensors, NPDE {result.npde:.4f}")
+               title=f"{scenario.name} {result.algorithm}: {len(result.sensors)} sensors, NPDE {result.npde:.4f} "
+                     f"(out of sample {record['npde_out_of_sample']:.4f})")
+    _warn(record, scenario)
     if not args.quiet:
-        print(f"{result.algorithm}: NPDE {result.npde:.4f} with {len(result.sensors)} sensors "
+        print(f"{result.algorithm}: {summary_npde(record)} with {len(result.sensors)} sensors "
               f"(lower bound {record['lower_bound_sensors']}), {result.evaluations} evaluations, "
               f"{result.wall_time_s:.1f} s -> {out}/result.json")
     return 0
@@ -122,34 +148,40 @@ def cmd_run(args) -> int:
 
 def cmd_evaluate(args) -> int:
     from .figures import layout_png
-    from .pipeline import build_problem, evaluate_layout, load_layout, result_record, write_json
+    from .pipeline import build_problem, evaluate_layout, load_layout, result_record, summary_npde, write_json
     from .scenario import Scenario3d
     scenario = _scenario(args)
     if isinstance(scenario, Scenario3d):
         from .pipeline3d import build_problem3d, evaluate_layout3d, load_layout3d
-        from .plant.view import TwinView, start_meshcat
-        meshcat = start_meshcat(0)
+        from .plant.view import TwinView
+        meshcat = _start_meshcat(False, 0)
         seed = scenario.seed if args.seed is None else args.seed
         problem = build_problem3d(scenario, seed=seed, file=args.scenario, meshcat=meshcat)
         sensors = load_layout3d(problem, args.layout)
         rec = evaluate_layout3d(problem, sensors, Path(args.out), view=TwinView(problem, meshcat))
-        print(f"NPDE {rec['npde']:.4f} with {len(sensors)} robots -> {args.out}/result.json")
+        _warn(rec, scenario)
+        print(f"{summary_npde(rec)} with {len(sensors)} robots -> {args.out}/result.json")
         return 0
     seed = scenario.seed if args.seed is None else args.seed
     problem = build_problem(scenario, seed=seed)
     result = evaluate_layout(problem, load_layout(problem, args.layout))
     result.seed = seed
     out = Path(args.out)
-    write_json(out / "result.json", result_record(problem, result))
+    record = result_record(problem, result)
+    write_json(out / "result.json", record)
     layout_png(out / "layout.png", problem, result.sensors,
-               title=f"{scenario.name}: given layout, NPDE {result.npde:.4f}")
-    print(f"NPDE {result.npde:.4f} with {len(result.sensors)} sensors -> {out}/result.json")
+               title=f"{scenario.name}: given layout, NPDE {result.npde:.4f} "
+                     f"(out of sample {record['npde_out_of_sample']:.4f})")
+    _warn(record, scenario)
+    print(f"{summary_npde(record)} with {len(result.sensors)} sensors -> {out}/result.json")
     return 0
 
 
 def cmd_experiment(args) -> int:
     from .executor import LocalExecutor
     from .experiments import experiment_fig3, experiment_table1
+    if args.which == "suite":
+        return cmd_suite(args)
     if args.which in ("table2", "table3") and args.scenario == "scenarios/polygon2d.yaml":
         args.scenario = "scenarios/building.yaml" if args.which == "table2" else "scenarios/museum.yaml"
     _scenario(args)  # validate before starting any job
@@ -172,13 +204,36 @@ def cmd_experiment(args) -> int:
         s = experiment_fig3(args.scenario, repeats=args.repeats, out=out, seed=args.seed, executor=executor,
                             quiet=args.quiet, overrides=overrides)
         for row in s["rows"]:
-            print(f"{row['algorithm']}: NPDE {row['npde_mean']:.4f} ± {row['npde_std']:.4f}, "
+            print(f"{row['algorithm']}: NPDE out of sample {row['npde_out_of_sample_mean']:.4f} ± "
+                  f"{row['npde_out_of_sample_std']:.4f} (in sample {row['npde_mean']:.4f} ± {row['npde_std']:.4f}), "
                   f"H {row['area_per_pixel_mean']:.3g}")
     else:
         densities = [float(d) * 1e6 for d in args.densities.split(",")]
         experiment_table1(args.scenario, repeats=args.repeats, densities=densities, out=out, seed=args.seed,
                           executor=executor, quiet=args.quiet, overrides=overrides)
         print((out / "table1.md").read_text())
+    return 0
+
+
+def cmd_suite(args) -> int:
+    """`twin experiment suite DIR --seeds N`: every 3D scenario of DIR, known map (twin/suite.py)."""
+    from .executor import LocalExecutor
+    from .suite import experiment_suite, suite_scenarios
+    folder = Path("scenarios" if args.scenario == "scenarios/polygon2d.yaml" else args.scenario)
+    if not folder.is_dir():
+        raise ConfigError(folder, "", "is not a folder: `twin experiment suite` runs every scenario of a folder")
+    scenes, _ = suite_scenarios(folder)  # every file is validated before any job starts
+    if not scenes:
+        raise ConfigError(folder, "", "holds no 3D scenario (a *.yaml with an `environment` key)")
+    if args.budget is not None:
+        import yaml
+        from .typed_yaml import merge
+        args.scenario_text = yaml.safe_dump(merge(yaml.safe_load(args.scenario_text or "") or {},
+                                                  {"optimiser": {"max_evaluations": args.budget}}))
+    out = Path(args.out)
+    experiment_suite(folder, seeds=args.seeds, out=out, executor=LocalExecutor(args.jobs), quiet=args.quiet,
+                     overrides=args.scenario_text or "")
+    print((out / "suite.md").read_text())
     return 0
 
 
@@ -231,7 +286,8 @@ def make_parser() -> argparse.ArgumentParser:
     mc.add_argument("--meshcat", action="store_true", help="3D: show the run live in Meshcat (localhost)")
     mc.add_argument("--no-meshcat", dest="meshcat", action="store_false", help="3D: no live Meshcat (default)")
     sp.add_argument("--meshcat-port", type=int, default=7000, help="3D: Meshcat port (0 = any free port)")
-    sp.add_argument("--quiet", action="store_true", help="print nothing on success")
+    sp.add_argument("--quiet", action="store_true",
+                    help="print nothing on success (warnings, e.g. a missed target, still go to stderr)")
     sp.set_defaults(fn=cmd_run)
 
     sp = sub.add_parser("evaluate", help="score a given layout: NPDE, contributions and a picture")
@@ -243,11 +299,13 @@ def make_parser() -> argparse.ArgumentParser:
     sp.add_argument("--seed", type=int, default=None, help="seed of the region's samples (default: scenario's)")
     sp.set_defaults(fn=cmd_evaluate)
 
-    sp = sub.add_parser("experiment", help="the paper's experiments: fig3 (Fig. 2-3) or table1 (Table I)")
-    sp.add_argument("which", choices=("fig3", "table1", "table2", "table3"),
-                    help="fig3 / table1: Sec. VI-A; table2 (building) / table3 (museum): Sec. VI-B, pre-loaded")
+    sp = sub.add_parser("experiment", help="the paper's experiments (fig3, table1, table2, table3) and the "
+                        "robustness suite (suite: every scenario of a folder)")
+    sp.add_argument("which", choices=("fig3", "table1", "table2", "table3", "suite"),
+                    help="fig3 / table1: Sec. VI-A; table2 (building) / table3 (museum): Sec. VI-B, pre-loaded; "
+                         "suite: every 3D scenario of a folder on the known map, writes suite.md and suite.json")
     sp.add_argument("scenario", nargs="?", default="scenarios/polygon2d.yaml",
-                    help="scenario YAML (default: scenarios/polygon2d.yaml)")
+                    help="scenario YAML (default: scenarios/polygon2d.yaml); suite: a folder (default: scenarios)")
     sp.add_argument("--scenario-text", metavar="YAML", default=None, help="YAML merged on top of the scenario")
     sp.add_argument("--repeats", type=_positive_int, default=25, help="runs per algorithm and density (25)")
     sp.add_argument("--densities", type=_densities, default="0.15,0.3,0.5",
@@ -261,6 +319,7 @@ def make_parser() -> argparse.ArgumentParser:
                     help="table2/table3: Glob runs (default: --repeats; 0: none)")
     sp.add_argument("--unknown-repeats", type=int, default=0,
                     help="table2/table3: closed-loop runs from an unknown environment (paper: 5; default 0)")
+    sp.add_argument("--seeds", type=_positive_int, default=10, help="suite: seeds per scene, 0..N-1 (10)")
     sp.add_argument("--quiet", action="store_true", help="no progress bars")
     sp.set_defaults(fn=cmd_experiment)
     return p

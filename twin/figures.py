@@ -1,6 +1,8 @@
-"""PNG figures: layouts on the polygon (like the paper's Fig. 2 and 4) and result distributions (Fig. 3)."""
+"""PNG figures: layouts on the polygon (like the paper's Fig. 2 and 4), result distributions (Fig. 3) and
+convergence (NPDE against evaluations, in single-sensor densities) of CC and Glob."""
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import matplotlib
@@ -78,3 +80,75 @@ def distributions_png(path: Path, data: dict[str, dict[str, list[float]]], *, ti
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=120)
     plt.close(fig)
+
+
+def best_so_far(history, grid: np.ndarray) -> np.ndarray:
+    """A run's `history` ([[evaluations, best NPDE], ...]) read at each of `grid`'s evaluations: the best NPDE
+    of the last entry at or before it (nan before the first; the last value after the run stopped)."""
+    h = np.asarray(history, float).reshape(-1, 2)
+    k = np.searchsorted(h[:, 0], grid, side="right") - 1
+    return np.where(k >= 0, h[np.clip(k, 0, None), 1], np.nan) if len(h) else np.full(len(grid), np.nan)
+
+
+def draw_convergence(ax, runs_by_algorithm: dict[str, list[dict]], *, floor: float = 1e-4, points: int = 400,
+                     title: str = "") -> dict[str, dict]:
+    """NPDE against evaluations (single-sensor densities, CC's unit, which Glob counts too): for each algorithm
+    the median over its runs (seeds) of the best in-sample NPDE so far, and the band from the best to the worst
+    run; every run's end is marked with its out-of-sample NPDE (`npde_out_of_sample`, when the record has it).
+    Log axes, NPDE clipped below at `floor`. `runs_by_algorithm`: algorithm -> run records (each with
+    `history`). Returns, per algorithm, the figures the plot shows at the end: the median final in-sample and
+    out-of-sample NPDE and the median, min and max evaluations."""
+    summary = {}
+    for i, (name, runs) in enumerate(runs_by_algorithm.items()):
+        runs = [r for r in runs if r.get("history")]
+        if not runs:
+            continue
+        colour = f"C{i % 10}"
+        end = max(max(r["history"][-1][0], r.get("evaluations", 0)) for r in runs)
+        start = max(1.0, min(r["history"][0][0] for r in runs))
+        grid = np.unique(np.geomspace(start, end, points)) if end > start else np.array([start])
+        ys = np.array([best_so_far(r["history"], grid) for r in runs])
+        with np.errstate(all="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # all-nan columns before a run's first entry
+            med, lo, hi = (np.maximum(fn(ys, axis=0), floor) for fn in (np.nanmedian, np.nanmin, np.nanmax))
+        ax.fill_between(grid, lo, hi, color=colour, alpha=0.2, lw=0)
+        ax.plot(grid, med, "-", color=colour, lw=1.8,
+                label=f"{name.upper()}: median of {len(runs)} runs (band: best to worst), in sample")
+        evals = [r.get("evaluations", r["history"][-1][0]) for r in runs]
+        oos = [(e, r["npde_out_of_sample"]) for e, r in zip(evals, runs) if r.get("npde_out_of_sample") is not None]
+        if oos:
+            e, f = np.array(oos, float).T
+            ax.plot(e, np.maximum(f, floor), "x", color=colour, ms=7, mew=1.5,
+                    label=f"{name.upper()}: each run's end, out of sample")
+        summary[name] = {"npde_median": float(np.median([r["history"][-1][1] for r in runs])),
+                         "npde_out_of_sample_median": float(np.median([f for _, f in oos])) if oos else None,
+                         "evaluations_median": float(np.median(evals)), "evaluations_min": float(min(evals)),
+                         "evaluations_max": float(max(evals)), "runs": len(runs)}
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("evaluations [single-sensor densities]")
+    ax.set_ylabel(f"best NPDE so far, eq. (9) [-] (floor {floor:g})")
+    ax.grid(alpha=0.3, which="both")
+    if summary:
+        ax.legend(fontsize=7)
+    ax.set_title(title, fontsize=9)
+    return summary
+
+
+def convergence_png(path: Path, runs_by_algorithm: dict[str, list[dict]], *, title: str = "",
+                    floor: float = 1e-4) -> dict[str, dict]:
+    """One convergence plot (`draw_convergence`) of CC, Glob, ... runs; returns its end figures."""
+    return convergence_panels_png(path, {title: runs_by_algorithm}, floor=floor)[title]
+
+
+def convergence_panels_png(path: Path, panels: dict[str, dict[str, list[dict]]], *,
+                           floor: float = 1e-4) -> dict[str, dict[str, dict]]:
+    """Convergence plots side by side, one per panel title (e.g. a required density of Table I)."""
+    fig, axes = plt.subplots(1, len(panels), figsize=(6.4 * len(panels), 4.4), squeeze=False)
+    out = {title: draw_convergence(ax, runs, floor=floor, title=title)
+           for ax, (title, runs) in zip(axes[0], panels.items())}
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return out

@@ -36,11 +36,11 @@ from .perception.cloud import depth_image_to_cloud_W
 from .perception.lidar import planar_scan_W
 from .perception.octomap_map import OccupancyMap
 from .perception.quality import map_quality
-from .pipeline import cc_config
-from .pipeline3d import KeepApart, Problem3D, robot_start
+from .pipeline import VALIDATION, cc_config, combination_of
+from .pipeline3d import KeepApart, Problem3D, out_of_sample_npde3d, robot_start
 from .placement.camera import pixel_density
 from .placement.cc import CooperativeCMA, IslandCC, StopCriteria, make_cc
-from .placement.cost import Combination, NPDEEvaluator, Region, uniform_required_density
+from .placement.cost import NPDEEvaluator, Region, uniform_required_density
 from .placement.region3d import RegionError, in_box, sample_seen_surface, sample_surfaces_in_box
 from .placement.result import PlacedSensor, score_layout
 from .placement.species import RobotCamera
@@ -93,6 +93,7 @@ class MapProblem:
     region: Region
     evaluator: NPDEEvaluator
     revision: int
+    validation: NPDEEvaluator | None = None  # the map's region drawn again: CC checks the target on it
 
 
 def parse_failures(texts) -> list[tuple[str, float]]:
@@ -171,6 +172,18 @@ def map_region(occ_map: OccupancyMap, problem: Problem3D, rng: np.random.Generat
     return Region(points, normals, required), (V, F), faces
 
 
+def useful_poses(evaluator, sensors: list[PlacedSensor], contribution_factor: float
+                 ) -> tuple[list[PlacedSensor], list[PlacedSensor]]:
+    """The poses of a layout a robot should go to, and the others: a pose whose sensor's eq. (11) contribution
+    to the whole layout on `evaluator` is below T_c = contribution_factor / n (eq. 6) or zero is not worth
+    the travel. Sets every sensor's contribution."""
+    score_layout(evaluator, sensors)
+    t_c = contribution_factor / max(1, len(sensors))
+    useful = [s for s in sensors if s.contribution >= t_c and s.contribution > 0]
+    kept = {id(s) for s in useful}
+    return useful, [s for s in sensors if id(s) not in kept]
+
+
 class Mission:
     """One closed-loop run. `run()` returns the result record; `record()` gives it at any time (Ctrl-C)."""
 
@@ -186,7 +199,7 @@ class Mission:
         self.log = log or (lambda *_: None)
         twin = problem.twin
         self.context = twin.diagram.CreateDefaultContext()
-        self._world_scene = ray_scene(problem.V, problem.F)  # the true scene, for simulating the laser scanners
+        self._world_scene = problem.scene  # the true scene, for simulating the laser scanners
         self.robots = []
         for r in twin.robots:
             q = robot_start(problem, r)
@@ -716,14 +729,14 @@ class Mission:
         if self._mp is not None and self._mp.revision == self.map.revision:
             return self._mp
         t0 = time.perf_counter()
-        rng = np.random.default_rng([self.seed, 5, self.map.revision])
-        region, (V, F), faces = map_region(self.map, self.problem, rng)
-        o = self.scenario.optimiser
-        visibility = EmbreeVisibility(V, F, faces, region.normals_W, offset=0.75 * self.map.resolution)
-        evaluator = NPDEEvaluator(region, combination=Combination(math.inf if o.combination == "max" else o.p),
-                                  visibility=visibility)
+        evaluators = []
+        for stream in ((), (VALIDATION,)) if self.scenario.optimiser.target_npde is not None else ((),):
+            rng = np.random.default_rng([self.seed, 5, self.map.revision, *stream])
+            region, (V, F), faces = map_region(self.map, self.problem, rng)
+            visibility = EmbreeVisibility(V, F, faces, region.normals_W, offset=0.75 * self.map.resolution)
+            evaluators.append(NPDEEvaluator(region, combination=combination_of(self.scenario), visibility=visibility))
         self.timings.map += time.perf_counter() - t0
-        self._mp = MapProblem(region, evaluator, self.map.revision)
+        self._mp = MapProblem(evaluators[0].region, evaluators[0], self.map.revision, (evaluators + [None])[1])
         return self._mp
 
     def _map_types(self) -> list[RobotCamera]:
@@ -752,11 +765,12 @@ class Mission:
                 patience=o.patience, target_npde=o.target_npde, max_evaluations=o.max_evaluations))
             self.cc = make_cc(mp.evaluator, self.types, cfg, populations=o.populations,
                               recombine_every=o.recombine_every, seed=int(
-                np.random.default_rng([self.seed, 6]).integers(2 ** 31)), apart=self._apart_rule)
+                np.random.default_rng([self.seed, 6]).integers(2 ** 31)), apart=self._apart_rule,
+                              validation=mp.validation)
             self.cc.begin()
             self._cc_revision = mp.revision
         elif self._cc_revision != mp.revision:
-            self.cc.change_evaluator(mp.evaluator)
+            self.cc.change_evaluator(mp.evaluator, mp.validation)
             self._cc_revision = mp.revision
         for _ in range(iterations):
             if self.cc.step():
@@ -764,6 +778,17 @@ class Mission:
         self.evaluations = self.cc.evaluations
         self.timings.optimise += time.perf_counter() - t0
         return [(sp, PlacedSensor(sp.type, sp.representative.copy())) for sp in self.cc.population]
+
+    def pick_goals(self, sensors: list[PlacedSensor], evaluator) -> dict[str, PlacedSensor]:
+        """Robot -> the layout pose it drives or flies to: only the poses worth going to (`useful_poses` on
+        `evaluator`, the map's: a pose contributing less than T_c, or nothing, is dropped from the goals and
+        recorded as a `not-driven` event), assigned by `assign`."""
+        useful, idle = useful_poses(evaluator, sensors, self.scenario.optimiser.contribution_factor)
+        for s in idle:
+            self.events.append({"t": round(self.t, 2), "event": "not-driven", "type": s.sensor_type.name,
+                                "goal": [round(float(v), 3) for v in s.params],
+                                "contribution": round(float(s.contribution), 6)})
+        return self.assign(useful)
 
     def assign(self, sensors: list[PlacedSensor]) -> dict[str, PlacedSensor]:
         """Within each type, the working robots take the poses of least total travel from where they are."""
@@ -881,7 +906,7 @@ class Mission:
             best = [PlacedSensor(s.sensor_type, s.params.copy()) for s in self.cc.best_layout]
             if best and score_layout(evaluator, best) < score_layout(evaluator, sensors) - 1e-9:
                 sensors, species = best, {}
-            goals = self.assign(sensors)
+            goals = self.pick_goals(sensors, evaluator)
             self.no_path = set()
             moves = {name: s.params for name, s in goals.items()}
             moves.update(self._out_of_the_way(moves))
@@ -929,15 +954,18 @@ class Mission:
         return self.record()
 
     def record(self) -> dict:
-        """The result as it stands (complete or not)."""
+        """The result as it stands (complete or not). `npde` and the out-of-sample NPDE are on the true
+        geometry (the problem's region and one drawn afresh, `out_of_sample_npde3d`), `npde_map` on the map."""
         npde_true, placed = self.achieved()
+        out_of_sample = out_of_sample_npde3d(self.problem, [s for _, s in placed], seed=self.seed)
         try:
             npde_map = self.achieved(self.map_problem().evaluator)[0]
         except MissionError:
             npde_map = 1.0
         quality = map_quality(self.map, self.problem.V, self.problem.F, box=None)
         return {
-            "npde": npde_true, "npde_map": npde_map, "npde_all_standing": self.achieved(everyone=True)[0],
+            "npde": npde_true, **out_of_sample.to_json(), "npde_map": npde_map,
+            "npde_all_standing": self.achieved(everyone=True)[0],
             "map": self.map_label, "complete": self.complete,
             "stop_reason": self.stop_reason or "interrupted",
             "sensors": [s.to_json(name) for name, s in placed],

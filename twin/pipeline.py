@@ -39,19 +39,89 @@ class Problem2D:
     evaluator: NPDEEvaluator
     sensor_type: DownwardCamera2D
     dgc_model: DGCModel
+    seed: int = 0  # of the region's samples (the in-sample stream; the out-of-sample one is another)
 
     @property
     def camera(self) -> Camera:
         return self.sensor_type.camera
 
 
+# The random streams of a run's seed s that draw samples: np.random.default_rng([s, IN_SAMPLE]) draws the
+# region the optimiser sees (eq. 9), [s, OUT_OF_SAMPLE] the independent samples a layout is scored on afterwards,
+# [s, VALIDATION] those on which CC checks that a layout meets the target (cc.CooperativeCMA, `validation`)
+IN_SAMPLE, OUT_OF_SAMPLE, VALIDATION = 0, 1, 2
+OUT_OF_SAMPLE_FACTOR = 5  # the fresh set is this many times as large as the optimiser's
+
+
+def combination_of(scenario) -> Combination:
+    """f_c of the scenario's optimiser: eq. (8) (`max`) or the p-norm of [9]."""
+    o = scenario.optimiser
+    return Combination(math.inf if o.combination == "max" else o.p)
+
+
+@dataclass(frozen=True)
+class OutOfSample:
+    """A layout's NPDE (eq. 9) on samples the optimiser never saw (`npde_out_of_sample` in result.json)."""
+
+    npde: float
+    samples: int
+
+    def to_json(self) -> dict:
+        return {"npde_out_of_sample": float(self.npde), "samples_out_of_sample": int(self.samples)}
+
+
+def npde_on(evaluator: NPDEEvaluator, sensors: list[PlacedSensor]) -> float:
+    """Eq. (9) of a layout on another evaluator's samples, leaving the sensors' contributions as they are."""
+    return evaluator.npde([s.as_sensor() for s in sensors])
+
+
+def summary_npde(rec: dict) -> str:
+    """The CLI's NPDE figure: `NPDE 0.0012 (out of sample 0.0031, 10000 fresh samples)`."""
+    text = f"NPDE {rec['npde']:.4f}"
+    if rec.get("npde_out_of_sample") is not None:
+        text += f" (out of sample {rec['npde_out_of_sample']:.4f}, {rec['samples_out_of_sample']} fresh samples)"
+    return text
+
+
+def shortfall_warnings(rec: dict, optimiser) -> list[str]:
+    """What a run's result.json record falls short of, one line each: the target `optimiser.target_npde` missed
+    by the (in-sample) NPDE, and every robot contributing less than T_c = contribution_factor / n (eq. 6, with the
+    eq. (11) contributions of the record's sensors) or nothing at all."""
+    lines = []
+    target = optimiser.target_npde
+    if target is not None and rec["npde"] > target:
+        oos = rec.get("npde_out_of_sample")
+        lines.append(f"twin: warning: NPDE {rec['npde']:.4f} misses the target {target:g}"
+                     + (f" (out of sample {oos:.4f})" if oos is not None else ""))
+    sensors = rec["sensors"]
+    t_c = optimiser.contribution_factor / max(1, len(sensors))
+    for s in sensors:
+        c = s["contribution"]
+        if c < t_c:
+            lines.append(f"twin: warning: {s['robot']} contributes {c:.3g} < T_c = {t_c:.3g} (eq. 6)")
+        elif not c > 0:  # T_c = 0, or nan (never scored)
+            lines.append(f"twin: warning: {s['robot']} contributes nothing (eq. 11)")
+    return lines
+
+
+def polygon_samples(scenario: Scenario, *, seed: int, stream: int, factor: int = 1) -> Region:
+    """factor x `region.samples` samples uniform over the polygon, from the seed's `stream`."""
+    return polygon_region(scenario.region.vertices, m=factor * scenario.region.samples,
+                          density=scenario.region.density, rng=np.random.default_rng([seed, stream]))
+
+
+def out_of_sample_npde(scenario: Scenario, sensors: list[PlacedSensor], *, seed: int,
+                       factor: int = OUT_OF_SAMPLE_FACTOR) -> OutOfSample:
+    """What a user gets (2D): the layout's NPDE on `factor` x as many fresh samples of the polygon as the
+    optimiser had, drawn from the seed's OUT_OF_SAMPLE stream (the optimiser's are IN_SAMPLE), same f_c."""
+    region = polygon_samples(scenario, seed=seed, stream=OUT_OF_SAMPLE, factor=factor)
+    return OutOfSample(npde_on(NPDEEvaluator(region, combination=combination_of(scenario)), sensors), region.size)
+
+
 def build_problem(scenario: Scenario, *, seed: int) -> Problem2D:
     """Samples are drawn once per run from `seed` (eq. 9), so the same seed scores layouts identically."""
-    rng = np.random.default_rng([seed, 0])
-    region = polygon_region(scenario.region.vertices, m=scenario.region.samples, density=scenario.region.density,
-                            rng=rng)
-    o = scenario.optimiser
-    combination = Combination(math.inf if o.combination == "max" else o.p)
+    region = polygon_samples(scenario, seed=seed, stream=IN_SAMPLE)
+    combination = combination_of(scenario)
     polygon = shapely.Polygon(scenario.region.vertices)
     xmin, ymin, xmax, ymax = polygon.bounds
     mgn = scenario.sensors.xy_margin
@@ -61,7 +131,7 @@ def build_problem(scenario: Scenario, *, seed: int) -> Problem2D:
                                    [tuple(v) for v in scenario.region.vertices],
                                    max_count=scenario.sensors.max_count)
     return Problem2D(scenario, polygon, region, NPDEEvaluator(region, combination=combination), sensor_type,
-                     DGCModel.for_camera(camera))
+                     DGCModel.for_camera(camera), seed)
 
 
 def stop_criteria(scenario: Scenario) -> StopCriteria:
@@ -71,10 +141,10 @@ def stop_criteria(scenario: Scenario) -> StopCriteria:
 
 def cc_config(scenario: Scenario) -> CCConfig:
     o = scenario.optimiser
-    return CCConfig(sigma0=o.sigma0, gamma=o.gamma, floor=o.floor, lambda_=o.offspring, n_initial=o.n,
+    return CCConfig(sigma0=tuple(o.sigma0), gamma=tuple(o.gamma), floor=o.floor, lambda_=o.offspring, n_initial=o.n,
                     fixed_n=o.fixed_n, stagnation_improvement=o.stagnation_improvement,
                     stagnation_window=o.stagnation_window, contribution_factor=o.contribution_factor,
-                    npde_tolerance=o.npde_tolerance, species_init=o.species_init, stop=stop_criteria(scenario))
+                    species_init=o.species_init, stop=stop_criteria(scenario))
 
 
 def polished(evaluator, result: PlacementResult, o, *, apart=None, fleet=(), seed: int = 0) -> PlacementResult:
@@ -88,7 +158,7 @@ def polished(evaluator, result: PlacementResult, o, *, apart=None, fleet=(), see
     left = None if o.max_evaluations is None else o.max_evaluations - result.evaluations  # one budget for both
     if left is not None and left <= 0:
         return result
-    kwargs = dict(apart=apart, sigma0=o.polish_sigma, patience=o.polish_patience, popsize=o.polish_popsize or None,
+    kwargs = dict(apart=apart, sigma0=tuple(o.gamma), patience=o.polish_patience, popsize=o.polish_popsize or None,
                   contribution_factor=None if o.fixed_n else o.contribution_factor, seed=seed)
     out = polished_result(evaluator, result, max_evaluations=left, fleet=fleet if o.polish_fill else (), **kwargs)
     left = None if left is None else left - (out.evaluations - result.evaluations)
@@ -105,8 +175,11 @@ def run_algorithm(problem: Problem2D, *, algorithm: str, seed: int, n: int | Non
     stop = stop_criteria(s)
     if algorithm == "cc":
         cfg = replace(cc_config(s), n_initial=n)
+        validation = None if s.optimiser.target_npde is None else NPDEEvaluator(
+            polygon_samples(s, seed=problem.seed, stream=VALIDATION), combination=combination_of(s))
         result = make_cc(problem.evaluator, [problem.sensor_type], cfg, populations=s.optimiser.populations,
-                         recombine_every=s.optimiser.recombine_every, seed=seed, on_iteration=on_iteration).run()
+                         recombine_every=s.optimiser.recombine_every, seed=seed, on_iteration=on_iteration,
+                         validation=validation).run()
         return polished(problem.evaluator, result, s.optimiser, seed=seed)
     if algorithm == "glob":
         return run_glob(problem.evaluator, [problem.sensor_type] * n, seed=seed, sigma0=s.optimiser.sigma0,
@@ -142,9 +215,11 @@ def area_per_pixel_of(problem: Problem2D, sensors: list[PlacedSensor]) -> float:
 
 
 def result_record(problem: Problem2D, result: PlacementResult) -> dict:
-    """result.json's content: the issue's fields plus the area-per-pixel metric and the physical limit."""
+    """result.json's content: the issue's fields plus the out-of-sample NPDE (`npde` is the in-sample one), the
+    area-per-pixel metric and the physical limit."""
     limit, lower = coverage_limit(problem)
     rec = result.to_json()
+    rec.update(out_of_sample_npde(problem.scenario, result.sensors, seed=problem.seed).to_json())
     rec.update({"scenario": problem.scenario.name, "density": problem.scenario.region.density,
                 "area_per_pixel": area_per_pixel_of(problem, result.sensors),
                 "region_area_m2": problem.polygon.area,

@@ -14,10 +14,11 @@ import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 from scipy.optimize import linear_sum_assignment
 
-from .pipeline import cc_config, layout_entries, params_from_entry, polished, stop_criteria, write_json
+from .pipeline import (IN_SAMPLE, OUT_OF_SAMPLE, OUT_OF_SAMPLE_FACTOR, VALIDATION, OutOfSample, cc_config, combination_of,
+                       layout_entries, npde_on, params_from_entry, polished, stop_criteria, write_json)
 from .placement.camera import Camera, as_matrix
 from .placement.cc import CooperativeCMA, make_cc
-from .placement.cost import Combination, NPDEEvaluator, Region
+from .placement.cost import NPDEEvaluator, Region
 from .placement.glob import run_glob
 from .placement.region3d import RegionError, region3d
 from .placement.result import PlacedSensor, PlacementResult, score_layout
@@ -67,6 +68,8 @@ class Problem3D:
     evaluator: NPDEEvaluator
     types: list[RobotCamera]
     backend: str
+    scene: object  # the Embree scene of V, F (ray_scene)
+    seed: int  # of the region's samples (IN_SAMPLE stream)
 
 
 class DrakeDepthRenderer:
@@ -101,22 +104,8 @@ def build_problem3d(scenario: Scenario3d, *, seed: int, backend: str = "embree",
     scene = ray_scene(V, F)
     vcam = camera_from_spec(scenario.virtual_camera.camera)
     X_WV = virtual_camera_pose(scenario.virtual_camera)
-    rng = np.random.default_rng([seed, 0])
-    rg = scenario.region
-    try:
-        region = region3d(scene, V, F, vcam, X_WV, m=rg.samples, rng=rng, density=rg.density, box=rg.box,
-                          all_surfaces=rg.all_surfaces)
-    except RegionError as e:
-        raise ConfigError(file, "region.box" if rg.box is not None else "virtual_camera", str(e)) from None
-    if backend == "embree":
-        visibility = EmbreeVisibility(V, F, region.points_W, region.normals_W)
-    elif backend == "render":
-        visibility = DepthImageVisibility(DrakeDepthRenderer(twin, checker.query), region.points_W, region.normals_W)
-    else:
-        raise ValueError(f"unknown visibility backend {backend!r} (known: {', '.join(BACKENDS)})")
-    o = scenario.optimiser
-    evaluator = NPDEEvaluator(region, combination=Combination(math.inf if o.combination == "max" else o.p),
-                              visibility=visibility)
+    region = region_samples3d(scenario, scene, V, F, vcam, X_WV, seed=seed, stream=IN_SAMPLE, file=file)
+    evaluator = evaluator3d(scenario, region, backend, twin, checker, V, F)
     lo, hi = V.min(axis=0), V.max(axis=0)
     types = []
     for i, spec in enumerate(scenario.fleet):
@@ -137,7 +126,54 @@ def build_problem3d(scenario: Scenario3d, *, seed: int, backend: str = "embree",
                 raise ConfigError(file, f"fleet[{i}].starts[{j}]", f"{start} is inside an obstacle "
                                   f"(needs {checker.required[spec.type]:.2f} m of clearance)")
     _check_starts_apart(scenario, file)
-    return Problem3D(scenario, twin, checker, V, F, vcam, X_WV, region, evaluator, types, backend)
+    return Problem3D(scenario, twin, checker, V, F, vcam, X_WV, region, evaluator, types, backend, scene, seed)
+
+
+def region_samples3d(scenario: Scenario3d, scene, V, F, vcam: Camera, X_WV, *, seed: int, stream: int,
+                     factor: int = 1, file=None) -> Region:
+    """factor x `region.samples` samples of the 3D region (`region3d`), from the seed's `stream`."""
+    rg = scenario.region
+    try:
+        return region3d(scene, V, F, vcam, X_WV, m=factor * rg.samples, rng=np.random.default_rng([seed, stream]),
+                        density=rg.density, box=rg.box, all_surfaces=rg.all_surfaces)
+    except RegionError as e:
+        raise ConfigError(file or scenario.source_path, "region.box" if rg.box is not None else "virtual_camera",
+                          str(e)) from None
+
+
+def evaluator3d(scenario: Scenario3d, region: Region, backend: str, twin: Twin, checker: ClearanceChecker, V,
+                F) -> NPDEEvaluator:
+    """Eq. (9) on `region` with the scenario's f_c and the visibility `backend` built on its samples."""
+    if backend == "embree":
+        visibility = EmbreeVisibility(V, F, region.points_W, region.normals_W)
+    elif backend == "render":
+        visibility = DepthImageVisibility(DrakeDepthRenderer(twin, checker.query), region.points_W, region.normals_W)
+    else:
+        raise ValueError(f"unknown visibility backend {backend!r} (known: {', '.join(BACKENDS)})")
+    return NPDEEvaluator(region, combination=combination_of(scenario), visibility=visibility)
+
+
+def out_of_sample_npde3d(problem: Problem3D, sensors: list[PlacedSensor], *, seed: int | None = None,
+                         factor: int = OUT_OF_SAMPLE_FACTOR) -> OutOfSample:
+    """What a user gets (3D): the layout's NPDE on the region drawn again, `factor` x as many samples from the
+    seed's OUT_OF_SAMPLE stream (default seed: the problem's), with the problem's visibility backend built on
+    those samples and its f_c, on the problem's own geometry (V, F, scene, diagram: nothing rebuilt)."""
+    seed = problem.seed if seed is None else seed
+    region = region_samples3d(problem.scenario, problem.scene, problem.V, problem.F, problem.virtual_camera,
+                              problem.X_WV, seed=seed, stream=OUT_OF_SAMPLE, factor=factor)
+    evaluator = evaluator3d(problem.scenario, region, problem.backend, problem.twin, problem.checker, problem.V,
+                            problem.F)
+    return OutOfSample(npde_on(evaluator, sensors), region.size)
+
+
+def validation_evaluator3d(problem: Problem3D) -> NPDEEvaluator | None:
+    """Eq. (9) on the region drawn again from the VALIDATION stream (as many samples, the same backend), on which
+    CC checks that a layout meets the target; None without a target."""
+    if problem.scenario.optimiser.target_npde is None:
+        return None
+    region = region_samples3d(problem.scenario, problem.scene, problem.V, problem.F, problem.virtual_camera,
+                              problem.X_WV, seed=problem.seed, stream=VALIDATION)
+    return evaluator3d(problem.scenario, region, problem.backend, problem.twin, problem.checker, problem.V, problem.F)
 
 
 def _check_starts_apart(scenario: Scenario3d, file) -> None:
@@ -211,11 +247,12 @@ def run_placement3d(problem: Problem3D, *, algorithm: str, seed: int, on_iterati
         apart = KeepApart(s)
         result = make_cc(problem.evaluator, problem.types, cc_config(s), populations=o.populations,
                          recombine_every=o.recombine_every, seed=seed, on_iteration=on_iteration,
-                         apart=apart).run()
+                         apart=apart, validation=validation_evaluator3d(problem)).run()
         return polished(problem.evaluator, result, o, apart=apart, fleet=problem.types, seed=seed)
-    if algorithm == "glob":  # the whole fleet at once, fixed n
+    if algorithm == "glob":  # the whole fleet at once, fixed n; collision-free and apart, as CC's robots
         fleet = [t for t in problem.types for _ in range(t.max_count)]
-        return run_glob(problem.evaluator, fleet, seed=seed, sigma0=s.optimiser.sigma0, stop=stop_criteria(s))
+        return run_glob(problem.evaluator, fleet, seed=seed, sigma0=s.optimiser.sigma0, stop=stop_criteria(s),
+                        apart=KeepApart(s))
     raise ValueError(f"3D supports cc and glob, not {algorithm!r}")
 
 
@@ -258,14 +295,23 @@ def robot_poses(problem: Problem3D, assigned: dict) -> dict:
             for r in problem.twin.robots}
 
 
-def write_outputs3d(problem: Problem3D, result: PlacementResult, out: Path, *, view=None) -> dict:
-    """result.json, coverage.png (Fig. 6 colours on the virtual camera's view), views/<robot>.png (Fig. 9),
-    and, given a TwinView, scene.html (Meshcat's static page of the final state)."""
+def result_record3d(problem: Problem3D, result: PlacementResult) -> dict:
+    """A known-map run's result.json record: the result, its robots by name, the out-of-sample NPDE (`npde` is
+    the in-sample one) and the region's figures."""
     rec = result.to_json()
     assigned = dict(assign_robots(problem, result.sensors))
     rec["sensors"] = [s.to_json(name) for name, s in sorted(assigned.items())]
+    rec.update(out_of_sample_npde3d(problem, result.sensors).to_json())
     rec.update({"scenario": problem.scenario.name, "map": "known", "visibility": problem.backend,
                 "samples": problem.region.size, "required_density_mean": float(np.mean(problem.region.required))})
+    return rec
+
+
+def write_outputs3d(problem: Problem3D, result: PlacementResult, out: Path, *, view=None) -> dict:
+    """result.json, coverage.png (Fig. 6 colours on the virtual camera's view), views/<robot>.png (Fig. 9),
+    and, given a TwinView, scene.html (Meshcat's static page of the final state)."""
+    rec = result_record3d(problem, result)
+    assigned = dict(assign_robots(problem, result.sensors))
     write_json(out / "result.json", rec)
     write_pictures(problem, result.sensors, assigned, result.npde, out, view=view, robots_in_coverage=False)
     return rec
@@ -322,6 +368,7 @@ def evaluate_layout3d(problem: Problem3D, sensors: list[PlacedSensor], out: Path
     rec = {"npde": npde_value, "sensors": [s.to_json(s.robot) for s in sensors], "evaluations": len(sensors),
            "wall_time_s": 0.0, "history": [], "seed": None, "scenario": problem.scenario.name, "map": "known",
            "visibility": problem.backend, "samples": problem.region.size,
+           **out_of_sample_npde3d(problem, sensors).to_json(),
            "collision_free": {s.robot: bool(s.sensor_type.feasible(s.params)) for s in sensors}}
     write_json(out / "result.json", rec)
     write_pictures(problem, sensors, assigned, npde_value, out, view=view, robots_in_coverage=True)

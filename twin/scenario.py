@@ -72,7 +72,6 @@ class OptimiserSpec:
     recombine_every: int = 0  # cc: every this many iterations the best fleet of all runs' poses restarts the worst
     polish_patience: int = 0  # cc: then one CMA-ES over all sensors from the result, until this many generations
     #                           bring nothing better (0 = no polish, the paper)
-    polish_sigma: float = 0.01  # that CMA-ES's initial step, fraction of each type's box
     polish_popsize: int = 0  # its population (0 = pycma's default, 4 + floor(3 ln N) for N parameters)
     polish_fill: bool = True  # 3D: after the polish, add the robots the layout leaves unused and polish again
     polish_reseat: list[str] = field(default_factory=list)  # 3D: then seat these robot kinds afresh, one kind
@@ -168,7 +167,6 @@ def optimiser_checks(o: OptimiserSpec, need) -> None:
     need(0 <= o.contribution_factor <= 1, "optimiser.contribution_factor",
          f"must lie in [0, 1] (T_c = factor / n), got {o.contribution_factor}")
     need(o.polish_patience >= 0, "optimiser.polish_patience", "must be >= 0 (0 = no polish)")
-    need(o.polish_sigma > 0, "optimiser.polish_sigma", "must be > 0")
     need(o.polish_popsize == 0 or o.polish_popsize >= 2, "optimiser.polish_popsize",
          f"must be 0 (pycma's default) or >= 2, got {o.polish_popsize}")
     need(all(k in ("ground", "aerial") for k in o.polish_reseat) and len(set(o.polish_reseat)) == len(o.polish_reseat),
@@ -299,7 +297,10 @@ class Scenario3d:
     fleet: list[RobotSpec] = field(default_factory=list)
     virtual_camera: VirtualCameraSpec = field(default_factory=VirtualCameraSpec)
     region: Region3dSpec = field(default_factory=Region3dSpec)
-    optimiser: OptimiserSpec = field(default_factory=lambda: OptimiserSpec(patience=100, target_npde=0.01))
+    # the paper's 3D values (Sec. VI-B: patience 100, stop below 1 %); new species aimed at the worst-covered
+    # samples (beyond the paper: a random pose in a large scene rarely sees the region at all)
+    optimiser: OptimiserSpec = field(default_factory=lambda: OptimiserSpec(patience=100, target_npde=0.01,
+                                                                           species_init="aimed"))
     mission: MissionSpec = field(default_factory=MissionSpec)
     source_path: str = ""  # set by the loader: the scenario file (resolves relative paths)
 

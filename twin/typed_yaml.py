@@ -103,6 +103,12 @@ def load_typed(cls, data, *, file, key: str = ""):
             sub = f"{key}.{name}" if key else name
             if name in data:
                 kwargs[name] = load_typed(hints[name], data[name], file=file, key=sub)
+                if dataclasses.is_dataclass(hints[name]) and f.default_factory is not dataclasses.MISSING:
+                    # a section overrides the keys it gives: the others keep the enclosing default's values
+                    # (a 3D scenario's `optimiser:` keeps the 3D defaults, not the 2D ones of OptimiserSpec())
+                    given = data[name] or {}
+                    base = f.default_factory()
+                    kwargs[name] = dataclasses.replace(base, **{k: getattr(kwargs[name], k) for k in given})
             elif f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
                 raise ConfigError(file, sub, "missing required key")
         return cls(**kwargs)

@@ -108,8 +108,13 @@ class CooperativeCMA(_Run):
     def __init__(self, evaluator: NPDEEvaluator, sensor_types: Sequence[SensorType], config: CCConfig = CCConfig(),
                  *, seed: int = 0, on_iteration: Callable[["CooperativeCMA"], None] | None = None,
                  initial_params: Sequence[tuple[SensorType, np.ndarray]] | None = None,
-                 apart: Callable[[SensorType, np.ndarray, SensorType, np.ndarray], bool] | None = None):
+                 apart: Callable[[SensorType, np.ndarray, SensorType, np.ndarray], bool] | None = None,
+                 validation: NPDEEvaluator | None = None):
         self.evaluator = evaluator
+        # Beyond the paper: eq. (9) on samples the species never see (the same region, another draw). A layout
+        # counts as meeting the target only if these samples say so too (`_key_of`): on its own samples a
+        # layout is fitted to where they happen to lie (the museum: 0.0048 on them, 0.0097 on fresh ones).
+        self.validation = validation
         self.types = list(sensor_types)
         self.config = config
         self.seed = seed
@@ -295,7 +300,7 @@ class CooperativeCMA(_Run):
             # Beyond the paper (with a target): once the incumbent meets the target, a stagnating network
             # tries, once per incumbent, to do with one sensor fewer: it drops its weakest species if none
             # was weak, does not grow back at once, and gets two patience windows to succeed.
-            incumbent_covered = self.best_npde <= self.tolerance
+            incumbent_covered = self._best_key[0] <= self.tolerance
             shrink = incumbent_covered and self._trial_for != self._best_key and \
                 len(self.population) + len(weak) > 1
             if shrink:
@@ -314,12 +319,12 @@ class CooperativeCMA(_Run):
             self._last_change = self.iteration
         return False
 
-    def change_evaluator(self, evaluator: NPDEEvaluator) -> None:
+    def change_evaluator(self, evaluator: NPDEEvaluator, validation: NPDEEvaluator | None = None) -> None:
         """Beyond the paper's pseudo-code, for its closed loop (Sec. VI-B): the environment model changed, so the
         species go on (their CMA-ES states are kept) against new samples and occluders. The representatives
         are scored again and the incumbent is re-scored on the new model (an NPDE of the old one would not
         compare)."""
-        self.evaluator = evaluator
+        self.evaluator, self.validation = evaluator, validation
         self.cache = CachedNetwork(evaluator)
         for sp in self.population:
             self.cache.set(sp.key, evaluator.density(sp.sensor(sp.es.x)))
@@ -329,7 +334,7 @@ class CooperativeCMA(_Run):
         self._best_network = current
         if self.best_layout:
             self.best_npde = score_layout(evaluator, self.best_layout)
-            self._best_key = (max(self.best_npde, self.tolerance), len(self.best_layout), self.best_npde)
+            self._best_key = self._key_of(self.best_npde, [s.as_sensor() for s in self.best_layout])
 
     def remove_species_of(self, sensor_type: SensorType, keep: int) -> list[Species]:
         """Keep at most `keep` species of a type (a robot of it failed): the least contributing ones go."""
@@ -359,38 +364,44 @@ class CooperativeCMA(_Run):
 
     @property
     def incumbent_key(self) -> tuple[float, int, float]:
-        """The incumbent's place in the order of layouts (`_incumbent_key`); (inf, inf, inf) without one."""
+        """The incumbent's place in the order of layouts (`_key_of`); (inf, inf, inf) without one."""
         return self._best_key
 
     @property
     def tolerance(self) -> float:
-        """The NPDE that counts as covered: the target (`stop.target_npde`), -1 without one (then no layout is
-        covered and the paper's order holds: lowest NPDE, ties to fewer sensors)."""
+        """The NPDE that counts as covered: the target (`stop.target_npde`, Alg. 1 line 3; 3D: 1 %) less twice
+        the Monte-Carlo error of eq. (9) there, 2 sqrt(t / m) (the errors lie in [0, 1], so their variance is at
+        most t), so that fresh samples see a covered layout meet the target too. -1 without a target: no layout
+        is covered and the paper's order holds (lowest NPDE, ties to fewer sensors)."""
         target = self.config.stop.target_npde
-        return -1.0 if target is None else target
+        if target is None:
+            return -1.0
+        return max(0.0, target - 2.0 * math.sqrt(target / self.evaluator.region.size))
 
     def target_met(self) -> bool:
-        """The stop at the target (Alg. 1 line 3, 3D: NPDE below 1 %), beyond the paper in two ways:
-        - the incumbent is below the target by twice the Monte-Carlo error of eq. (9) at the target,
-          2 sqrt(t / m) (the errors lie in [0, 1], so their variance is at most t), so that fresh samples see
-          it meet the target too;
-        - it has one sensor, or its removal trial (one sensor fewer) has had a patience window and failed."""
-        target = self.config.stop.target_npde
-        if target is None or not self.best_layout:
+        """The stop at the target, beyond the paper: the incumbent is covered (`tolerance`) and it has one sensor,
+        or its removal trial (one sensor fewer) has had a patience window and failed."""
+        if not self.best_layout or self._best_key[0] > self.tolerance:
             return False
-        margin = 2.0 * math.sqrt(target / self.evaluator.region.size)
-        tried = len(self.best_layout) == 1 or (self._trial_for == self._best_key and self._since_best >= 0)
-        return self.best_npde <= target - margin and tried
+        return len(self.best_layout) == 1 or (self._trial_for == self._best_key and self._since_best >= 0)
 
-    def _incumbent_key(self, npde_value: float) -> tuple[float, int, float]:
-        """Order of layouts: NPDE clipped at the target, then fewer sensors, then NPDE."""
-        return (max(npde_value, self.tolerance), len(self.population), npde_value)
+    def _key_of(self, npde_value: float, sensors: list[Sensor]) -> tuple[float, int, float]:
+        """Order of layouts: NPDE clipped at the target, then fewer sensors, then NPDE. A layout that meets the
+        target on its own samples is clipped only if it meets it on the validation samples too (their NPDE
+        takes its place otherwise)."""
+        covers = npde_value
+        if npde_value <= self.tolerance and self.validation is not None:
+            covers = max(npde_value, self.validation.npde(sensors))
+            self.evaluations += len(sensors)
+        return (max(covers, self.tolerance), len(sensors), npde_value)
 
     def _consider(self, current: float) -> bool:
         """Beyond the paper's bookkeeping: every network 𝔋 that is scored (line 14, and after lines 16-17 and
         20-21 change it) becomes the incumbent if it is better in the order of layouts and meets (6). Recording
         only line 14's network loses the one left by a removal when a species is added in the same step."""
-        key = self._incumbent_key(current)
+        if (max(current, self.tolerance), len(self.population), current) >= self._best_key:
+            return False  # not better even if the validation samples agreed
+        key = self._key_of(current, [sp.sensor(sp.es.x) for sp in self.population])
         if key >= self._best_key:
             return False
         contrib = self.contributions()  # eq. (11), once per candidate best
@@ -428,13 +439,14 @@ class IslandCC(_Run):
     def __init__(self, evaluator: NPDEEvaluator, sensor_types: Sequence[SensorType], config: CCConfig = CCConfig(),
                  *, populations: int = 2, seed: int = 0,
                  on_iteration: Callable[["IslandCC"], None] | None = None, apart=None,
-                 recombine_every: int = 0, recombinations_at_stop: int = 1):
+                 recombine_every: int = 0, recombinations_at_stop: int = 1, validation=None):
         if populations < 1:
             raise ValueError("populations must be at least 1")
         self._own = dataclasses.replace(config, stop=dataclasses.replace(config.stop, max_evaluations=None))
         seeds = [seed] + [int(np.random.default_rng([seed, k]).integers(2 ** 31)) for k in range(1, populations)]
         self.types, self.apart = list(sensor_types), apart
-        self.islands = [CooperativeCMA(evaluator, sensor_types, self._own, seed=s, apart=apart) for s in seeds]
+        self.islands = [CooperativeCMA(evaluator, sensor_types, self._own, seed=s, apart=apart, validation=validation)
+                        for s in seeds]
         self.config, self.seed, self.on_iteration = config, seed, on_iteration
         self.iteration, self.history, self.stop_reason = 0, [], ""
         self._stopped = [False] * populations
@@ -538,7 +550,7 @@ class IslandCC(_Run):
             return False
         self._archive += [(p.sensor_type, p.params.copy()) for p in worst.best_layout]
         self._spent += worst.evaluations  # what the replaced island spent still counts
-        fresh = CooperativeCMA(evaluator, self.types, self._own,
+        fresh = CooperativeCMA(evaluator, self.types, self._own, validation=self.islands[k].validation,
                                seed=int(self._rng.integers(2 ** 31)), apart=self.apart,
                                initial_params=[(p.sensor_type, p.params) for p in layout])
         fresh.begin()
@@ -546,9 +558,9 @@ class IslandCC(_Run):
         self._events.append((self.iteration, "recombine", len(layout), f))
         return True
 
-    def change_evaluator(self, evaluator: NPDEEvaluator) -> None:
+    def change_evaluator(self, evaluator: NPDEEvaluator, validation: NPDEEvaluator | None = None) -> None:
         for c in self.islands:
-            c.change_evaluator(evaluator)
+            c.change_evaluator(evaluator, validation)
 
     def remove_species(self, sp: Species) -> None:
         next(c for c in self.islands if sp in c.population).remove_species(sp)
@@ -566,9 +578,11 @@ class IslandCC(_Run):
 
 
 def make_cc(evaluator: NPDEEvaluator, sensor_types: Sequence[SensorType], config: CCConfig = CCConfig(), *,
-            populations: int = 1, recombine_every: int = 0, seed: int = 0, on_iteration=None, apart=None):
+            populations: int = 1, recombine_every: int = 0, seed: int = 0, on_iteration=None, apart=None,
+            validation: NPDEEvaluator | None = None):
     """Alg. 1 itself for one population without recombination, IslandCC otherwise."""
     if populations == 1 and not recombine_every:
-        return CooperativeCMA(evaluator, sensor_types, config, seed=seed, on_iteration=on_iteration, apart=apart)
-    return IslandCC(evaluator, sensor_types, config, populations=populations, seed=seed,
+        return CooperativeCMA(evaluator, sensor_types, config, seed=seed, on_iteration=on_iteration, apart=apart,
+                              validation=validation)
+    return IslandCC(evaluator, sensor_types, config, populations=populations, seed=seed, validation=validation,
                     on_iteration=on_iteration, apart=apart, recombine_every=recombine_every)

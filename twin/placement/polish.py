@@ -29,7 +29,7 @@ from .bounds import candidate_poses
 from .cost import NPDEEvaluator, Sensor, satisfies_contribution_constraint
 from .recombine import satisfy_contribution_constraint
 from .result import PlacedSensor, PlacementResult, score_layout
-from .species import JointParams
+from .species import JointParams, unit_steps
 
 
 @dataclass
@@ -73,12 +73,14 @@ def canonical_order(sensors, fleet) -> list[PlacedSensor]:
                                           tuple(np.asarray(s.params, float))))
 
 
-def polish_layout(evaluator: NPDEEvaluator, layout: list[PlacedSensor], *, apart=None, sigma0: float = 0.01,
+def polish_layout(evaluator: NPDEEvaluator, layout: list[PlacedSensor], *, apart=None,
+                  sigma0: tuple[float, float] = (0.05, 2.0),
                   patience: int = 100, min_improvement: float = 1e-4, max_evaluations: int | None = None,
                   contribution_factor: float | None = 0.25, restarts: int = 3, popsize: int | None = None,
                   penalise_shortfall: bool = False, seed: int = 0) -> Polished:
     """Minimise eq. (9) over the concatenated normalised parameters of `layout`'s sensors with pycma's CMA-ES,
-    from the layout itself with step `sigma0` (a fraction of each type's box; `popsize` None is pycma's).
+    from the layout itself with step `sigma0` in (m, degrees) (default: CC's floor γ, where Alg. 1's species
+    stopped shrinking; `popsize` None is pycma's).
 
     A candidate that collides or stands too close gets 1 + 0.1 x its `violations`, worse than any layout and
     more so the more is wrong, so CMA-ES turns back. The best is taken only among candidates that fit and meet
@@ -117,6 +119,7 @@ def polish_layout(evaluator: NPDEEvaluator, layout: list[PlacedSensor], *, apart
     shortfall = penalise_shortfall and contribution_factor is not None
     bounds = [[None if p else 0.0 for p in periodic], [None if p else 1.0 for p in periodic]]
     rng = np.random.default_rng([seed, 17])
+    stds = np.concatenate([unit_steps(t, sigma0) for t in types]) if types else None
 
     def spent() -> bool:
         return max_evaluations is not None and evaluations >= max_evaluations
@@ -126,8 +129,8 @@ def polish_layout(evaluator: NPDEEvaluator, layout: list[PlacedSensor], *, apart
             break
         x0 = joint.encode(best_q if best_f < math.inf else seen_q)
         x0 = np.where(periodic, np.mod(x0, 1.0), np.clip(x0, 0.0, 1.0))  # pycma refuses a start outside its box
-        opts = {"bounds": bounds, "seed": int(rng.integers(1, 2**31 - 1)), "verbose": -9}
-        es = cma.CMAEvolutionStrategy(x0, sigma0, opts | ({"popsize": popsize} if popsize else {}))
+        opts = {"bounds": bounds, "seed": int(rng.integers(1, 2**31 - 1)), "verbose": -9, "CMA_stds": stds}
+        es = cma.CMAEvolutionStrategy(x0, 1.0, opts | ({"popsize": popsize} if popsize else {}))
         mark, since = best_f, -patience
         while since < patience and not spent():
             candidates = es.ask()
