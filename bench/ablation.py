@@ -18,14 +18,10 @@ sys.path.insert(0, str(ROOT))
 from twin.executor import LocalExecutor  # noqa: E402
 from twin.suite import experiment_suite  # noqa: E402
 
-OFF = "populations: 1, recombine_every: 0, polish_patience: 0, polish_fill: false, polish_reseat: []"
 CONFIGS = {
-    "plain": OFF,  # Alg. 1 alone, with this project's bookkeeping and physical steps
-    "islands": OFF.replace("populations: 1, recombine_every: 0", "populations: 2, recombine_every: 100"),
-    "polish": OFF.replace("polish_patience: 0", "polish_patience: 100"),
-    "polish_fill": OFF.replace("polish_patience: 0, polish_fill: false", "polish_patience: 100, polish_fill: true"),
-    "reseat": OFF.replace("polish_patience: 0, polish_fill: false, polish_reseat: []",
-                          "polish_patience: 100, polish_fill: true, polish_reseat: [ground]"),
+    "plain": "refine: false, populations: 1, recombine_every: 0",  # Alg. 1 alone (this project's bookkeeping)
+    "refine": "refine: true, populations: 1, recombine_every: 0",  # the default: the refinement step after it
+    "islands": "refine: false, populations: 2, recombine_every: 100",  # two copies of Alg. 1, recombined
 }
 
 
@@ -39,7 +35,15 @@ def main() -> int:
     args = ap.parse_args()
     out = Path(args.out)
     suites = {}
-    for name in args.configs.split(","):
+    names = args.configs.split(",")
+    for name in names:
+        # the fleet's bound is the first configuration's (its runs' layouts among the candidates), for all: one
+        # integer programme per scene, and every configuration judged against the same figure
+        for cached in (out / names[0]).glob("*_bound.json"):
+            target = out / name / cached.name
+            if name != names[0] and not target.exists():
+                target.parent.mkdir(parents=True, exist_ok=True)
+                target.write_text(cached.read_text())
         suites[name] = experiment_suite(args.folder, seeds=args.seeds, out=out / name,
                                         executor=LocalExecutor(args.jobs), overrides="{optimiser: {%s}}" % CONFIGS[name])
         (out / "ablation.md").write_text(ablation_markdown(suites, args.seeds))

@@ -40,26 +40,9 @@ fleet:
     z_bounds: [0.5, 2.7]
     xy_bounds: [[-4.8, -3.8], [4.8, 3.8]]
     starts: [[2.4, -3.2, 1.0, 90.0], [3.4, -3.2, 1.0, 90.0], [4.4, -3.2, 1.0, 90.0], [2.4, -2.2, 1.0, 90.0]]
-optimiser:
+optimiser:  # the 3D defaults (twin/scenario.py): the paper's patience and 1 % target, the refinement step on
   algorithm: cc
   n: 1
-  species_init: aimed
-  # two runs of Alg. 1 side by side, and every 100 iterations the best fleet of both runs' poses (an integer
-  # programme) restarts the worse one: one run often settles in a local optimum here (BUILD_NOTES.md,
-  # "Session 5")
-  populations: 2
-  recombine_every: 100
-  # then one CMA-ES over all eight robots from CC's result (placement/polish.py): Alg. 1 moves one robot at a
-  # time, and where footprints meet two must move together (known map, 25 runs: 0.131 -> 0.115, BUILD_NOTES.md,
-  # "Session 6"); the closed loop does not polish. Then the fill (polish_fill, on by default): CC often leaves a
-  # robot unused, its contribution under T_c; added where it helps most and polished with the others it often
-  # meets (6) (BUILD_NOTES.md, "Session 7")
-  # Then the re-seat of the ground robots (placement/reseat.py): the aerial four stand alike in every run, the
-  # runs differ in where the ground four stand, and the worst hold a local optimum the polish does not leave
-  # (BUILD_NOTES.md, "Session 8"); its candidates look from up to 60 deg off the surface's normal ("Session 9")
-  polish_reseat: [ground]
-  polish_patience: 100
-  polish_popsize: 28
   patience: 100
   target_npde: 0.01
 mission:

@@ -37,7 +37,6 @@ fleet:  # 4 Create-like robots: two with the Kinect level (the door's lower half
 optimiser:
   algorithm: cc
   n: 1
-  species_init: aimed
   patience: 100
   target_npde: 0.01
 mission:

@@ -35,6 +35,5 @@ fleet:
 optimiser:
   algorithm: cc
   n: 1
-  species_init: aimed  # beyond the paper: a new species starts facing the worst-covered samples
   patience: 100  # paper, 3D: no improvement over 100 iterations
   target_npde: 0.01  # paper, 3D: stop below 1 %

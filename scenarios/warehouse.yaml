@@ -33,6 +33,5 @@ fleet:
 optimiser:
   algorithm: cc
   n: 1
-  species_init: aimed
   patience: 100
   target_npde: 0.01

@@ -363,18 +363,21 @@ def test_a_polished_result_goes_on_from_where_cc_stopped():
     assert polished_result(ev, empty, patience=10) is empty  # no incumbent, nothing to polish
 
 
-def test_the_pipeline_polishes_only_when_asked_and_within_the_evaluation_budget():
-    from twin.pipeline import polished
+def test_the_refinement_runs_by_default_within_as_many_densities_again_as_alg1_spent():
+    from twin.pipeline import refined
     ev = NPDEEvaluator(patches_region(PATCHES))
     result = CooperativeCMA(ev, [sensor_type()], CCConfig(stop=StopCriteria(patience=10, max_evaluations=600)),
                             seed=0).run()
-    o = OptimiserSpec(polish_patience=0, gamma=list(STEP))  # the scenario's defaults otherwise
-    assert polished(ev, result, o) is result  # patience 0: no polish (the paper)
-    o.polish_patience = 10
+    o = OptimiserSpec(gamma=list(STEP), patience=10)  # the defaults otherwise: refine on
+    assert refined(ev, result, dataclasses.replace(o, refine=False)) is result  # off: Alg. 1 alone (the paper)
+    assert refined(ev, dataclasses.replace(result, stop_reason="target"), o).stop_reason == "target"  # nothing to do
     spent = dataclasses.replace(o, max_evaluations=result.evaluations)
-    assert polished(ev, result, spent) is result  # CC used the whole budget
-    capped = polished(ev, result, dataclasses.replace(o, max_evaluations=result.evaluations + 300))
-    # the budget is checked between generations: pycma's 11 candidates of 3 sensors may follow the last check
+    assert refined(ev, result, spent) is result  # CC used the whole budget
+    out = refined(ev, result, o)
+    # at most as many densities again as Alg. 1 spent; checked between generations (11 candidates of 3 sensors)
+    assert result.evaluations < out.evaluations <= 2 * result.evaluations + 11 * 3
+    assert out.npde <= result.npde and out.events[-1][1] == "polish"
+    capped = refined(ev, result, dataclasses.replace(o, max_evaluations=result.evaluations + 300))
     assert result.evaluations + 300 <= capped.evaluations <= result.evaluations + 300 + 11 * 3
 
 
@@ -483,7 +486,7 @@ def test_when_the_filled_polish_never_meets_constraint_6_its_weakest_robots_are_
 
 
 def test_the_fill_stays_within_the_evaluation_budget_and_runs_only_when_the_scenario_asks():
-    from twin.pipeline import polished
+    from twin.pipeline import refined
     from twin.placement.polish import polished_result
     ev, t, two, result = _two_of_four(PATCHES + [(2.0, 2.0)])
     for cap in (400, 2000, 4000):
@@ -496,133 +499,8 @@ def test_the_fill_stays_within_the_evaluation_budget_and_runs_only_when_the_scen
         # 400: the first polish spends it all; then the fill's candidates get at most half of what is left
         assert [e[1] for e in out.events[-2:]] == (["best", "polish"] if cap == 400 else ["polish", "fill"])
     assert len(out.sensors) == 4 and out.npde < 0.05 < result.npde
-    o = OptimiserSpec(polish_patience=10, gamma=list(STEP), polish_fill=False)
-    assert [e[1] for e in polished(ev, result, o, fleet=[t]).events[-1:]] == ["polish"]
-    o.polish_fill = True
-    filled = polished(ev, result, o, fleet=[t])
+    o = OptimiserSpec(patience=10, gamma=list(STEP))
+    result = dataclasses.replace(result, evaluations=5000)  # as if Alg. 1 had spent 5000: the step may too
+    assert [e[1] for e in refined(ev, result, o).events[-1:]] == ["polish"]  # no fleet (2D): no fill
+    filled = refined(ev, result, o, fleet=[t])
     assert [e[1] for e in filled.events[-2:]] == ["polish", "fill"] and len(filled.sensors) == 4
-
-
-# --- the re-seat (reseat.improved_alone, reseat.reseated_start, reseat.reseated_result) ---------------------------
-
-def _held_and_crowded():
-    """Three patches; a camera of kind "aerial" over patch 0 and two of kind "ground" (a type of its own, two
-    in the fleet) both over patch 1, so patch 2 is unseen and the second ground camera adds nothing."""
-    ev = NPDEEvaluator(patches_region(PATCHES))
-    air, ground = sensor_type(max_count=1), dataclasses.replace(sensor_type(max_count=2), kind="ground")
-    layout = [PlacedSensor(air, np.array([*PATCHES[0], 1.5, 0.0])),
-              PlacedSensor(ground, np.array([*PATCHES[1], 1.5, 0.0])),
-              PlacedSensor(ground, np.array([PATCHES[1][0] - 0.2, PATCHES[1][1], 1.5, 0.0]))]
-    result = dataclasses.replace(CooperativeCMA(ev, [air], CCConfig(stop=StopCriteria(patience=5)), seed=0).run(),
-                                 sensors=layout, npde=score_layout(ev, layout))
-    return ev, air, ground, layout, result
-
-
-def test_a_candidate_improved_alone_lowers_the_npde_and_only_where_it_fits():
-    from twin.placement.cost import Sensor
-    from twin.placement.reseat import improved_alone
-    ev, air, ground, layout, _ = _held_and_crowded()
-    held = [ev.density(s.as_sensor()) for s in layout[:1]]
-    q0 = np.array([PATCHES[1][0] - 0.7, PATCHES[1][1] + 0.5, 1.5, 0.0])  # off patch 1's corner
-
-    def f(q):
-        return ev.npde_of_densities(held + [ev.density(Sensor(ground.camera, ground.X_WC(q)))])
-    before = ev.density_evaluations
-    q, spent = improved_alone(ev, ground, q0, held, lambda q: True, evaluations=120, sigma0=0.05, seed=1)
-    # at most the budget and one start (pycma stops on its own rules too, flat fitness among them)
-    assert spent == ev.density_evaluations - before and 1 < spent <= 1 + 126
-    assert f(q) < f(q0) - 0.1
-    # a rule that keeps it left of where it started: it never returns a pose beyond it
-    left = improved_alone(ev, ground, q0, held, lambda q: q[0] <= q0[0], evaluations=120, sigma0=0.05, seed=1)[0]
-    assert left[0] <= q0[0] and f(left) <= f(q0)
-    # nothing fits: the start comes back
-    assert np.array_equal(improved_alone(ev, ground, q0, held, lambda q: False, evaluations=30, seed=1)[0], q0)
-
-
-def test_the_reseat_holds_the_other_kinds_and_seats_its_kind_over_what_they_leave():
-    from twin.placement.reseat import reseated_start
-    ev, air, ground, layout, result = _held_and_crowded()
-    before = ev.density_evaluations
-    start, spent = reseated_start(ev, layout, [air, ground], "ground", rng=np.random.default_rng(0), per_type=100,
-                                  local_evaluations=30)
-    assert spent == ev.density_evaluations - before
-    assert start[0] is layout[0]  # the aerial camera is held as it is
-    seated = [s for s in start if s.sensor_type is ground]
-    assert len(seated) == 2
-    nearest = sorted(int(np.argmin([np.hypot(*(s.params[:2] - np.array(c))) for c in PATCHES])) for s in seated)
-    assert nearest == [1, 2]  # one over each patch the held camera leaves
-    assert score_layout(ev, start) < result.npde - 0.15  # patch 2's third, mostly (not yet polished)
-    # a kind without a type in the fleet: nothing to seat, nothing spent
-    assert reseated_start(ev, layout, [air], "ground", rng=np.random.default_rng(0)) == (layout, 0)
-    # the keep-apart rule holds the seated robots: 3 m apart in x, with the held camera at x = 0 and the box
-    # ending at x = 4.5, leaves room for one, over patch 1 (x = 4); patch 2 (x = 0) is out of reach
-    far = lambda ta, qa, tb, qb: abs(qa[0] - qb[0]) >= 3.0
-    kept, _ = reseated_start(ev, layout, [air, ground], "ground", apart=far, rng=np.random.default_rng(0),
-                             per_type=100, local_evaluations=30)
-    assert all(far(None, a.params, None, b.params) for i, a in enumerate(kept) for b in kept[i + 1:])
-    assert [int(np.argmin([np.hypot(*(s.params[:2] - np.array(c))) for c in PATCHES]))
-            for s in kept if s.sensor_type is ground] == [1]
-
-
-def test_the_reseat_draws_its_candidates_off_the_normal_by_its_spread(monkeypatch):
-    from twin.placement import reseat
-    ev, air, ground, layout, result = _held_and_crowded()
-    seen, draw = [], reseat.candidate_poses
-
-    def recorded(*args, spread=0.0, **kwargs):
-        seen.append(spread)
-        return draw(*args, spread=spread, **kwargs)
-    monkeypatch.setattr(reseat, "candidate_poses", recorded)
-    kw = dict(sigma0=STEP, patience=5, seed=0, reseat_candidates=20, local_evaluations=12)
-    reseat.reseated_result(ev, result, [air, ground], ["ground"], **kw)
-    reseat.reseated_result(ev, result, [air, ground], ["ground"], reseat_spread=0.25, **kw)
-    assert seen == [reseat.RESEAT_SPREAD, 0.25] and reseat.RESEAT_SPREAD == pytest.approx(np.radians(60))
-
-
-def test_a_reseated_result_goes_on_meets_constraint_6_and_is_seeded():
-    from twin.pipeline import polished
-    from twin.placement.reseat import reseated_result
-    ev, air, ground, layout, result = _held_and_crowded()
-    kw = dict(sigma0=STEP, patience=10, seed=0, reseat_candidates=100, local_evaluations=30)
-    before = ev.density_evaluations
-    out = reseated_result(ev, result, [air, ground], ["ground"], **kw)
-    assert out.evaluations - result.evaluations == ev.density_evaluations - before  # every density counted
-    assert out.npde < 0.01 < result.npde and out.npde == pytest.approx(score_layout(ev, out.sensors))
-    assert min(s.contribution for s in out.sensors) >= 0.25 / len(out.sensors)  # constraint (6)
-    assert out.events[-1] == (result.iterations, "reseat", len(out.sensors), out.npde)
-    assert out.history[:len(result.history)] == result.history and out.history[-1][1] == out.npde
-    assert _without_wall_time(reseated_result(ev, result, [air, ground], ["ground"], **kw)) == \
-        _without_wall_time(out)
-    # a layout the re-seat cannot better stays, with its event
-    good = reseated_result(ev, out, [air, ground], ["ground"], **kw)
-    assert good.npde == out.npde and good.sensors == out.sensors and good.events[-1][1] == "reseat"
-    # a budget: the step spends about what it is given (checked once per polish generation)
-    for cap in (300, 1000, 3000):  # the turns and the held robots are within it too
-        before = ev.density_evaluations
-        capped = reseated_result(ev, result, [air, ground], ["ground"], **{**kw, "max_evaluations": cap})
-        assert capped.evaluations - result.evaluations == ev.density_evaluations - before <= cap + 11 * 3
-    # the pipeline runs it after the polish and the fill, when the scenario lists the kind
-    o = OptimiserSpec(polish_patience=10, gamma=list(STEP))
-    assert [e[1] for e in polished(ev, result, o, fleet=[air, ground]).events].count("reseat") == 0
-    o.polish_reseat = ["ground"]
-    assert [e[1] for e in polished(ev, result, o, fleet=[air, ground]).events][-1] == "reseat"
-
-
-def test_a_reseated_result_does_not_depend_on_the_layouts_order():
-    from twin.placement.reseat import reseated_result
-    patches = PATCHES + [(2.0, 2.0)]
-    ev = NPDEEvaluator(patches_region(patches))
-    air, ground = sensor_type(max_count=2), dataclasses.replace(sensor_type(max_count=2), kind="ground")
-    # two held cameras (over patches 0 and 3), two ground ones crowded over patch 1
-    layout = [PlacedSensor(air, np.array([*patches[0], 1.5, 0.0])),
-              PlacedSensor(air, np.array([*patches[3], 1.5, 0.0])),
-              PlacedSensor(ground, np.array([*patches[1], 1.5, 0.0])),
-              PlacedSensor(ground, np.array([patches[1][0] - 0.2, patches[1][1], 1.5, 0.0]))]
-    result = dataclasses.replace(CooperativeCMA(ev, [air], CCConfig(stop=StopCriteria(patience=5)), seed=0).run(),
-                                 sensors=layout, npde=score_layout(ev, layout))
-    kw = dict(sigma0=STEP, patience=5, seed=0, reseat_candidates=50, local_evaluations=30)
-    out = reseated_result(ev, result, [air, ground], ["ground"], **kw)
-    assert out.npde < result.npde - 0.1  # patch 2 found
-    for order in (layout[::-1], [layout[1], layout[0], layout[3], layout[2]]):
-        again = reseated_result(ev, dataclasses.replace(result, sensors=order), [air, ground], ["ground"], **kw)
-        assert _without_wall_time(again) == _without_wall_time(out)  # a result.json lists robots by name

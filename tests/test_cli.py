@@ -52,20 +52,10 @@ BAD = {
     "no population": (with_(["optimiser", "populations"], 0), "optimiser.populations: must be >= 1"),
     "negative recombination period": (with_(["optimiser", "recombine_every"], -5),
                                       "optimiser.recombine_every: must be >= 0"),
-    "negative polish patience": (with_(["optimiser", "polish_patience"], -1),
-                                 "optimiser.polish_patience: must be >= 0"),
-    "floor in one unit": (with_(["optimiser", "gamma"], [0.05]), "optimiser.gamma: must be [metres, degrees]"),
-    "polish population of one": (with_(["optimiser", "polish_popsize"], 1),
-                                 "optimiser.polish_popsize: must be 0 (pycma's default) or >= 2"),
-    "unknown kind to re-seat": (with_(["optimiser", "polish_reseat"], ["ground", "boat"]),
-                                "optimiser.polish_reseat: must list distinct robot kinds ('ground', 'aerial'), got"),
-    "a kind re-seated twice": (with_(["optimiser", "polish_reseat"], ["aerial", "aerial"]),
-                               "optimiser.polish_reseat: must list distinct robot kinds"),
-    "re-seat not a list": (with_(["optimiser", "polish_reseat"], "ground"), "optimiser.polish_reseat: expected a list"),
     "contribution factor above 1": (with_(["optimiser", "contribution_factor"], 1.5),
                                     "optimiser.contribution_factor: must lie in [0, 1] (T_c = factor / n), got 1.5"),
-    "polish fill not a yes or no": (with_(["optimiser", "polish_fill"], "maybe"),
-                                    "optimiser.polish_fill: expected true or false, got 'maybe'"),
+    "refine not a yes or no": (with_(["optimiser", "refine"], "maybe"), "optimiser.refine: expected true or false"),
+    "floor in one unit": (with_(["optimiser", "gamma"], [0.05]), "optimiser.gamma: must be [metres, degrees]"),
 }
 
 

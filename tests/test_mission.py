@@ -71,6 +71,28 @@ def test_unknown_museum_run_maps_moves_and_covers_without_collisions(tmp_path):
     assert reloaded.stats()["occupied_voxels"] == rec["map_stats"]["occupied_voxels"]
 
 
+def test_the_closed_loops_last_move_is_to_the_refined_incumbent():
+    """Mission.refined, the goals of the loop's last move once CC's stop rule fired: CC's incumbent after the
+    refinement step (`pipeline.polished`: the joint polish, then the fill), as a known map's run ends, scored on
+    the evaluator given (the map's in the loop), never worse, its robots free, and recorded as an event."""
+    from twin.pipeline3d import build_problem3d
+    from twin.placement.result import score_layout
+    from twin.scenario import load_scenario
+    text = "{region: {samples: 300}, optimiser: {patience: 5, target_npde: null, polish_patience: 5}}"
+    problem = build_problem3d(load_scenario(MUSEUM, override_text=text), seed=0)
+    mission = Mission(problem, seed=0)
+    mission.explore()  # the first depth images: a map with the painting on it
+    mission.optimise(30)  # Alg. 1 on that map
+    evaluator = mission.map_problem().evaluator
+    before = score_layout(evaluator, list(mission.cc.best_layout))
+    goals = mission.refined(evaluator)
+    assert score_layout(evaluator, goals) <= before + 1e-12
+    assert len(goals) >= len(mission.cc.best_layout)  # the fill may add robots, never drops one
+    [event] = [e for e in mission.events if e["event"] == "refined"]
+    assert event["npde_map_before"] == pytest.approx(before) and event["robots"] == len(goals)
+    assert all(s.sensor_type.feasible(s.params) for s in goals)
+
+
 def test_closed_loop_with_two_islands_recombines_on_the_map(tmp_path):
     """The building's optimiser (two islands, recombination) in the loop, on the museum at a reduced budget: the
     recombination runs on the map's region, the fleet reaches the target, nobody collides."""

@@ -51,7 +51,8 @@ def test_the_suite_runs_every_3d_scene_of_a_folder_writes_its_tables_and_resumes
     for name in ("single_picture", "picture_partition", "polygon2d"):
         shutil.copy(SCENARIOS / f"{name}.yaml", folder)
     out = tmp_path / "suite"
-    args = ["experiment", "suite", str(folder), "--seeds", "2", "--out", str(out), "--jobs", "2", "--quiet"]
+    args = ["experiment", "suite", str(folder), "--seeds", "2", "--out", str(out), "--jobs", "2", "--quiet",
+            "--bound-candidates", "100"]
     assert main(args) == 0
     suite = json.loads((out / "suite.json").read_text())
     assert [r["scene"] for r in suite["scenes"]] == ["picture_partition", "single_picture"]  # by file name

@@ -197,7 +197,7 @@ def cmd_experiment(args) -> int:
         from .experiments import experiment_table3d
         experiment_table3d(args.scenario, repeats=args.repeats, out=out, seed=args.seed, executor=executor,
                            quiet=args.quiet, overrides=overrides, glob_repeats=args.glob_repeats,
-                           unknown_repeats=args.unknown_repeats)
+                           unknown_repeats=args.unknown_repeats, bound_candidates=args.bound_candidates)
         print(next(out.glob("*_table.md")).read_text())
         return 0
     if args.which == "fig3":
@@ -232,7 +232,7 @@ def cmd_suite(args) -> int:
                                                   {"optimiser": {"max_evaluations": args.budget}}))
     out = Path(args.out)
     experiment_suite(folder, seeds=args.seeds, out=out, executor=LocalExecutor(args.jobs), quiet=args.quiet,
-                     overrides=args.scenario_text or "")
+                     overrides=args.scenario_text or "", bound_candidates=args.bound_candidates)
     print((out / "suite.md").read_text())
     return 0
 
@@ -320,6 +320,8 @@ def make_parser() -> argparse.ArgumentParser:
     sp.add_argument("--unknown-repeats", type=int, default=0,
                     help="table2/table3: closed-loop runs from an unknown environment (paper: 5; default 0)")
     sp.add_argument("--seeds", type=_positive_int, default=10, help="suite: seeds per scene, 0..N-1 (10)")
+    sp.add_argument("--bound-candidates", type=_positive_int, default=1000,
+                    help="table2/table3/suite: candidate poses per robot type of the fleet's bound (1000)")
     sp.add_argument("--quiet", action="store_true", help="no progress bars")
     sp.set_defaults(fn=cmd_experiment)
     return p

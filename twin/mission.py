@@ -36,7 +36,7 @@ from .perception.cloud import depth_image_to_cloud_W
 from .perception.lidar import planar_scan_W
 from .perception.octomap_map import OccupancyMap
 from .perception.quality import map_quality
-from .pipeline import VALIDATION, cc_config, combination_of
+from .pipeline import VALIDATION, cc_config, combination_of, refined
 from .pipeline3d import KeepApart, Problem3D, out_of_sample_npde3d, robot_start
 from .placement.camera import pixel_density
 from .placement.cc import CooperativeCMA, IslandCC, StopCriteria, make_cc
@@ -779,6 +779,18 @@ class Mission:
         self.timings.optimise += time.perf_counter() - t0
         return [(sp, PlacedSensor(sp.type, sp.representative.copy())) for sp in self.cc.population]
 
+    def refined(self, evaluator) -> list[PlacedSensor]:
+        """CC's incumbent after the refinement step (`pipeline.refined`: the joint polish and the fill, on the
+        map), so that the closed loop and a known map run one pipeline."""
+        o = self.scenario.optimiser
+        result = self.cc.result()
+        out = refined(evaluator, result, o, apart=self._apart_rule, fleet=self.types, seed=self.seed)
+        self.evaluations = self.cc.evaluations + out.evaluations - result.evaluations
+        if out is not result:
+            self.events.append({"t": round(self.t, 2), "event": "refined", "npde_map_before": result.npde,
+                                "npde_map_after": out.npde, "robots": len(out.sensors)})
+        return [PlacedSensor(s.sensor_type, s.params.copy()) for s in out.sensors]
+
     def pick_goals(self, sensors: list[PlacedSensor], evaluator) -> dict[str, PlacedSensor]:
         """Robot -> the layout pose it drives or flies to: only the poses worth going to (`useful_poses` on
         `evaluator`, the map's: a pose contributing less than T_c, or nothing, is dropped from the goals and
@@ -906,6 +918,8 @@ class Mission:
             best = [PlacedSensor(s.sensor_type, s.params.copy()) for s in self.cc.best_layout]
             if best and score_layout(evaluator, best) < score_layout(evaluator, sensors) - 1e-9:
                 sensors, species = best, {}
+            if stopped and self.cc.best_layout:  # the last move: to the refined incumbent, as a known map's run
+                sensors, species = self.refined(evaluator), {}
             goals = self.pick_goals(sensors, evaluator)
             self.no_path = set()
             moves = {name: s.params for name, s in goals.items()}

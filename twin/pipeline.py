@@ -21,7 +21,6 @@ from .placement.dgc import DGCModel, area_per_pixel_cost, run_dgc
 from .placement.glob import run_glob
 from .placement.greedy import run_greedy
 from .placement.polish import polished_result
-from .placement.reseat import reseated_result
 from .placement.polygon2d import CoverageLimit, polygon_region, sensor_lower_bound, single_camera_limit
 from .placement.result import PlacedSensor, PlacementResult, score_layout
 from .placement.species import DownwardCamera2D
@@ -147,24 +146,23 @@ def cc_config(scenario: Scenario) -> CCConfig:
                     species_init=o.species_init, stop=stop_criteria(scenario))
 
 
-def polished(evaluator, result: PlacementResult, o, *, apart=None, fleet=(), seed: int = 0) -> PlacementResult:
-    """CC's result, polished by one CMA-ES over all its sensors when the scenario asks for it
-    (`optimiser.polish_patience`, `placement.polish`), within what is left of `optimiser.max_evaluations`; as it
-    is otherwise. With `fleet` (a 3D fleet's robot types) and `optimiser.polish_fill`, the robots left unused are
-    then added and all polished again (`polish.filled_result`); with `optimiser.polish_reseat`, each kind listed
-    is then seated afresh and all polished again (`reseat.reseated_result`)."""
-    if not o.polish_patience:
+def refined(evaluator, result: PlacementResult, o, *, apart=None, fleet=(), seed: int = 0) -> PlacementResult:
+    """Beyond the paper, the refinement step after Alg. 1 (`optimiser.refine`, on by default; BUILD_NOTES.md,
+    "Session 10"): CC's incumbent polished by one CMA-ES over all its sensors (`polish.polished_result`: Alg. 1
+    moves one sensor at a time, and where footprints meet two must move together), then, given `fleet` (a 3D
+    fleet's robot types), the robots it leaves unused added and all polished again (`polish.filled_result`).
+    Its first step is Alg. 1's floor γ (where the species stopped shrinking), its patience Alg. 1's, and it
+    spends at most as many densities again as Alg. 1 did (within `max_evaluations`). A result that met the
+    target, or has no incumbent, is returned as it is."""
+    if not o.refine or not result.sensors or result.stop_reason == "target":
         return result
-    left = None if o.max_evaluations is None else o.max_evaluations - result.evaluations  # one budget for both
-    if left is not None and left <= 0:
+    left = result.evaluations if o.max_evaluations is None else \
+        min(result.evaluations, o.max_evaluations - result.evaluations)  # one budget for Alg. 1 and the step
+    if left <= 0:
         return result
-    kwargs = dict(apart=apart, sigma0=tuple(o.gamma), patience=o.polish_patience, popsize=o.polish_popsize or None,
-                  contribution_factor=None if o.fixed_n else o.contribution_factor, seed=seed)
-    out = polished_result(evaluator, result, max_evaluations=left, fleet=fleet if o.polish_fill else (), **kwargs)
-    left = None if left is None else left - (out.evaluations - result.evaluations)
-    if fleet and o.polish_reseat and not o.fixed_n and (left is None or left > 0):
-        out = reseated_result(evaluator, out, fleet, o.polish_reseat, max_evaluations=left, **kwargs)
-    return out
+    return polished_result(evaluator, result, max_evaluations=left, fleet=fleet, apart=apart, sigma0=tuple(o.gamma),
+                           patience=o.patience, contribution_factor=None if o.fixed_n else o.contribution_factor,
+                           seed=seed)
 
 
 def run_algorithm(problem: Problem2D, *, algorithm: str, seed: int, n: int | None = None,
@@ -180,7 +178,7 @@ def run_algorithm(problem: Problem2D, *, algorithm: str, seed: int, n: int | Non
         result = make_cc(problem.evaluator, [problem.sensor_type], cfg, populations=s.optimiser.populations,
                          recombine_every=s.optimiser.recombine_every, seed=seed, on_iteration=on_iteration,
                          validation=validation).run()
-        return polished(problem.evaluator, result, s.optimiser, seed=seed)
+        return refined(problem.evaluator, result, s.optimiser, seed=seed)
     if algorithm == "glob":
         return run_glob(problem.evaluator, [problem.sensor_type] * n, seed=seed, sigma0=s.optimiser.sigma0,
                         stop=stop)

@@ -15,7 +15,7 @@ from pydrake.math import RigidTransform, RotationMatrix
 from scipy.optimize import linear_sum_assignment
 
 from .pipeline import (IN_SAMPLE, OUT_OF_SAMPLE, OUT_OF_SAMPLE_FACTOR, VALIDATION, OutOfSample, cc_config, combination_of,
-                       layout_entries, npde_on, params_from_entry, polished, stop_criteria, write_json)
+                       layout_entries, npde_on, params_from_entry, refined, stop_criteria, write_json)
 from .placement.camera import Camera, as_matrix
 from .placement.cc import CooperativeCMA, make_cc
 from .placement.cost import NPDEEvaluator, Region
@@ -248,7 +248,7 @@ def run_placement3d(problem: Problem3D, *, algorithm: str, seed: int, on_iterati
         result = make_cc(problem.evaluator, problem.types, cc_config(s), populations=o.populations,
                          recombine_every=o.recombine_every, seed=seed, on_iteration=on_iteration,
                          apart=apart, validation=validation_evaluator3d(problem)).run()
-        return polished(problem.evaluator, result, o, apart=apart, fleet=problem.types, seed=seed)
+        return refined(problem.evaluator, result, o, apart=apart, fleet=problem.types, seed=seed)
     if algorithm == "glob":  # the whole fleet at once, fixed n; collision-free and apart, as CC's robots
         fleet = [t for t in problem.types for _ in range(t.max_count)]
         return run_glob(problem.evaluator, fleet, seed=seed, sigma0=s.optimiser.sigma0, stop=stop_criteria(s),

@@ -70,12 +70,9 @@ class OptimiserSpec:
     species_init: str = "random"  # new species: "random" (paper) or "aimed" at the worst-covered samples
     populations: int = 1  # cc: independent runs of Alg. 1 stepped together, the best one wins (1 = paper)
     recombine_every: int = 0  # cc: every this many iterations the best fleet of all runs' poses restarts the worst
-    polish_patience: int = 0  # cc: then one CMA-ES over all sensors from the result, until this many generations
-    #                           bring nothing better (0 = no polish, the paper)
-    polish_popsize: int = 0  # its population (0 = pycma's default, 4 + floor(3 ln N) for N parameters)
-    polish_fill: bool = True  # 3D: after the polish, add the robots the layout leaves unused and polish again
-    polish_reseat: list[str] = field(default_factory=list)  # 3D: then seat these robot kinds afresh, one kind
-    #                           at a time, the others held, and polish again (placement/reseat.py; [] = none)
+    # beyond the paper: after Alg. 1, its incumbent refined (`pipeline.refined`: the joint polish, then on a 3D
+    # fleet the fill), within as many densities again as Alg. 1 spent; skipped when CC stopped at the target
+    refine: bool = True
     patience: int = 50  # stop when the best has not improved over this many iterations
     max_evaluations: int | None = None  # stop after this many candidate evaluations
     target_npde: float | None = None  # the NPDE asked for: layouts below it count as covered (fewer sensors win
@@ -166,11 +163,6 @@ def optimiser_checks(o: OptimiserSpec, need) -> None:
     need(o.recombine_every >= 0, "optimiser.recombine_every", "must be >= 0 (0 = never)")
     need(0 <= o.contribution_factor <= 1, "optimiser.contribution_factor",
          f"must lie in [0, 1] (T_c = factor / n), got {o.contribution_factor}")
-    need(o.polish_patience >= 0, "optimiser.polish_patience", "must be >= 0 (0 = no polish)")
-    need(o.polish_popsize == 0 or o.polish_popsize >= 2, "optimiser.polish_popsize",
-         f"must be 0 (pycma's default) or >= 2, got {o.polish_popsize}")
-    need(all(k in ("ground", "aerial") for k in o.polish_reseat) and len(set(o.polish_reseat)) == len(o.polish_reseat),
-         "optimiser.polish_reseat", f"must list distinct robot kinds ('ground', 'aerial'), got {o.polish_reseat!r}")
     need(o.patience >= 1, "optimiser.patience", "must be >= 1")
     need(o.combination in ("max", "pnorm"), "optimiser.combination", f"must be 'max' or 'pnorm', got {o.combination!r}")
     need(o.p >= 1, "optimiser.p", "must be >= 1")

@@ -23,6 +23,9 @@ from .scenario import Scenario3d, load_scenario
 # 1.5x is the paper's own margin to the limit (Sec. VI-B), and 0.02 the paper's 3D figures' scale (0.0077 to
 # 0.206), under which a scene whose bound is 0 still passes.
 FAIL_FLOOR, FAIL_RATIO = 0.02, 1.5
+# HiGHS's limit on each scene's integer programme: past it the dual bound is reported (still a lower bound,
+# marked "not optimal"); scenes one robot covers have a bound of 0 that HiGHS is slow to prove
+BOUND_TIME_LIMIT_S = 60.0
 
 
 @dataclass(frozen=True)
@@ -59,7 +62,7 @@ def scene_bound(path: Path, records: list[dict], *, out: Path, overrides: str, c
         if stored.get("runs") == keys and stored.get("candidates_per_type") == candidates:
             return stored
     problem = build_problem3d(load_scenario(path, override_text=overrides or None), seed=0)
-    bound = fleet_bound(problem, candidates=candidates, seed=0,
+    bound = fleet_bound(problem, candidates=candidates, seed=0, time_limit=BOUND_TIME_LIMIT_S,
                         layouts=[layout_from_record(problem, r) for r in records])
     bound.update(runs=keys, candidates_per_type=candidates)
     write_json(cache, bound)
