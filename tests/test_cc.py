@@ -124,6 +124,20 @@ def test_a_patch_one_sensor_covers_ends_with_one_sensor_below_the_target(seed):
     assert fresh_npde(result.sensors, centres, seed) <= 0.01
 
 
+def test_a_layout_meets_the_target_only_if_the_validation_samples_agree():
+    """CC's own samples see one patch; the validation draw sees a second one no pose of the box covers. On its
+    own samples the layout is covered (NPDE 0), but the target stop waits for the validation samples, which
+    never agree: CC stops by patience. Without validation samples it stops at the target."""
+    ev = NPDEEvaluator(patches_region(PATCHES[:1]))
+    stop = StopCriteria(patience=20, target_npde=0.01)
+    alone = CooperativeCMA(ev, [sensor_type()], CCConfig(stop=stop), seed=0).run()
+    assert alone.stop_reason == "target" and alone.npde == 0.0
+    checked = CooperativeCMA(ev, [sensor_type()], CCConfig(stop=stop), seed=0,
+                             validation=NPDEEvaluator(patches_region([PATCHES[0], UNREACHABLE], seed=7))).run()
+    assert checked.stop_reason == "no-improvement" and checked.npde == 0.0
+    assert checked.evaluations > alone.evaluations
+
+
 class KeepXYApart:
     """An `apart` hook with CC's repair: cameras at least 1.0 m apart in (x, y)."""
     GAP = 1.0

@@ -386,14 +386,18 @@ class CooperativeCMA(_Run):
         return len(self.best_layout) == 1 or (self._trial_for == self._best_key and self._since_best >= 0)
 
     def _key_of(self, npde_value: float, sensors: list[Sensor]) -> tuple[float, int, float]:
-        """Order of layouts: NPDE clipped at the target, then fewer sensors, then NPDE. A layout that meets the
-        target on its own samples is clipped only if it meets it on the validation samples too (their NPDE
-        takes its place otherwise)."""
-        covers = npde_value
-        if npde_value <= self.tolerance and self.validation is not None:
-            covers = max(npde_value, self.validation.npde(sensors))
-            self.evaluations += len(sensors)
-        return (max(covers, self.tolerance), len(sensors), npde_value)
+        """Order of layouts: NPDE clipped at the target (covered layouts tie), then fewer sensors, then NPDE. A
+        layout covered on its own samples but not on the validation ones ranks after every covered layout and
+        before every one that is not covered on its own samples, by its NPDE alone."""
+        n, tol = len(sensors), self.tolerance
+        if npde_value > tol:
+            return (npde_value, n, npde_value)
+        if self.validation is None:
+            return (tol, n, npde_value)
+        self.evaluations += n
+        if self.validation.npde(sensors) <= tol:
+            return (tol, n, npde_value)
+        return (math.nextafter(tol, math.inf), 0, npde_value)
 
     def _consider(self, current: float) -> bool:
         """Beyond the paper's bookkeeping: every network 𝔋 that is scored (line 14, and after lines 16-17 and
