@@ -78,7 +78,7 @@ def test_the_closed_loops_last_move_is_to_the_refined_incumbent():
     from twin.pipeline3d import build_problem3d
     from twin.placement.result import score_layout
     from twin.scenario import load_scenario
-    text = "{region: {samples: 300}, optimiser: {patience: 5, target_npde: null, polish_patience: 5}}"
+    text = "{region: {samples: 300}, optimiser: {patience: 5, target_npde: null}}"
     problem = build_problem3d(load_scenario(MUSEUM, override_text=text), seed=0)
     mission = Mission(problem, seed=0)
     mission.explore()  # the first depth images: a map with the painting on it

@@ -129,8 +129,8 @@ def draw_convergence(ax, runs_by_algorithm: dict[str, list[dict]], *, floor: flo
     ax.set_xlabel("evaluations [single-sensor densities]")
     ax.set_ylabel(f"best NPDE so far, eq. (9) [-] (floor {floor:g})")
     ax.grid(alpha=0.3, which="both")
-    if summary:
-        ax.legend(fontsize=7)
+    if summary:  # below the axes, where no curve is
+        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2, frameon=False)
     ax.set_title(title, fontsize=9)
     return summary
 
@@ -144,11 +144,11 @@ def convergence_png(path: Path, runs_by_algorithm: dict[str, list[dict]], *, tit
 def convergence_panels_png(path: Path, panels: dict[str, dict[str, list[dict]]], *,
                            floor: float = 1e-4) -> dict[str, dict[str, dict]]:
     """Convergence plots side by side, one per panel title (e.g. a required density of Table I)."""
-    fig, axes = plt.subplots(1, len(panels), figsize=(6.4 * len(panels), 4.4), squeeze=False)
+    fig, axes = plt.subplots(1, len(panels), figsize=(6.4 * len(panels), 4.8), squeeze=False)
     out = {title: draw_convergence(ax, runs, floor=floor, title=title)
            for ax, (title, runs) in zip(axes[0], panels.items())}
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
+    fig.savefig(path, dpi=120, bbox_inches="tight")  # the legends below the axes included
     plt.close(fig)
     return out

@@ -1,9 +1,13 @@
 """Glob: one standard CMA-ES (pycma) over every sensor's parameters at once, fixed n (Sec. VI-A, VI-B).
 
-The same evaluator as CC; sensors are normalised to their types' boxes, so σ0 = 0.3 means the same thing.
+The same evaluator as CC; sensors are normalised to their types' boxes and σ0 is in (m, degrees), as CC's.
+A fair baseline (issue 15): its budget is counted in CC's unit, single-sensor densities (a network of n sensors
+costs n), and in 3D it is held to CC's feasibility: a layout whose robot collides or whose robots stand too
+close is penalised as the polish penalises it (`polish.violations`) and never becomes the best.
 """
 from __future__ import annotations
 
+import math
 import time
 from typing import Sequence
 
@@ -12,6 +16,7 @@ import numpy as np
 
 from .cc import StopCriteria
 from .cost import NPDEEvaluator, Sensor
+from .polish import violations
 from .result import PlacedSensor, PlacementResult, score_layout
 from .species import JointParams, SensorType, unit_steps
 
@@ -19,48 +24,82 @@ from .species import JointParams, SensorType, unit_steps
 def run_glob(evaluator: NPDEEvaluator, sensor_types: Sequence[SensorType], *, seed: int,
              sigma0: tuple[float, float] = (1.0, 45.0),
              stop: StopCriteria = StopCriteria(), popsize: int | None = None,
-             initial_params: Sequence[np.ndarray] | None = None) -> PlacementResult:
+             initial_params: Sequence[np.ndarray] | None = None, apart=None) -> PlacementResult:
     """Minimise eq. (9) over the concatenated parameters of `sensor_types` (one entry per sensor).
 
-    Sensors start where CC's species would (each type's `sample_initial`); pycma's own box handling keeps
-    them in [0, 1]. `sigma0` is the initial step in (m, degrees), as CC's. The run stops by `stop` counted in CMA-ES generations.
+    Sensors start where CC's species would (each type's `sample_initial`, drawn again up to 20 times while it
+    stands too close to the sensors drawn before it, as `CooperativeCMA._add_species` does); pycma's own box
+    handling keeps them in [0, 1]. `sigma0` is the initial step in (m, degrees), as CC's. The run stops by
+    `stop`: patience and iterations in CMA-ES generations, `max_evaluations` in single-sensor densities, CC's
+    unit (each network scored costs n; `evaluations` and `history` [[evaluations, best NPDE], ...], whose first
+    entry is the start, count them).
+
+    Feasibility as CC's (`apart(type_a, q_a, type_b, q_b)` is CC's keep-apart hook, None for none): a candidate
+    with `polish.violations` (sensors whose type's `feasible` fails, pairs too close) is given 1 + 0.1 x their
+    count, as the polish does, without computing its densities, and is never taken as the best. If no
+    candidate was feasible the result has no sensors, NPDE inf and a stop reason that says so.
     """
     t0 = time.perf_counter()
     rng = np.random.default_rng(seed)
     types = list(sensor_types)
+    n = len(types)
     joint = JointParams(types)
     if initial_params is None:
-        initial_params = [t.sample_initial(rng) for t in types]
+        initial_params = []
+        for t in types:
+            q = t.sample_initial(rng)
+            for _ in range(20):  # with `apart`, a random start keeps away from the sensors already drawn
+                if apart is None or all(apart(t, q, o, p) for o, p in zip(types, initial_params)):
+                    break
+                q = t.sample_initial(rng)
+            initial_params.append(q)
     x0 = joint.encode(initial_params)
     opts = {"bounds": [0.0, 1.0], "seed": int(rng.integers(1, 2**31 - 1)), "verbose": -9,
-            "CMA_stds": np.concatenate([unit_steps(t, sigma0) for t in types]), "tolfun": 0, "tolx": 0, "tolfunhist": 0, "tolstagnation": 10**9}
+            "CMA_stds": np.concatenate([unit_steps(t, sigma0) for t in types]),
+            "tolfun": 0, "tolx": 0, "tolfunhist": 0, "tolstagnation": 10**9}  # only `stop` ends a run
     if popsize is not None:
         opts["popsize"] = popsize
     es = cma.CMAEvolutionStrategy(x0, 1.0, opts)
 
     decode = joint.decode
+    evaluations = 0
 
-    def f(u):
-        return evaluator.npde([Sensor(t.camera, t.X_WC(p)) for t, p in zip(types, decode(u))])
+    def f(u) -> tuple[float, bool]:
+        """What pycma sees for candidate u, and whether u is feasible (only then are its n densities spent)."""
+        nonlocal evaluations
+        params = decode(u)
+        bad = violations(types, params, apart)
+        if bad:
+            return 1.0 + 0.1 * bad, False  # the polish's penalty: worse than any layout, more so the more is wrong
+        evaluations += n
+        return evaluator.npde([Sensor(t.camera, t.X_WC(p)) for t, p in zip(types, params)]), True
 
-    best_f, best_u = f(x0), x0
-    evaluations, iteration, since_best, history, reason = 1, 0, 0, [], ""
+    start_f, start_ok = f(x0)
+    best_f, best_u = (start_f, x0) if start_ok else (math.inf, None)
+    iteration, since_best, reason = 0, 0, ""
+    history = [[evaluations, min(best_f, 1.0)]]
     while True:
         candidates = es.ask()
-        fitness = [f(u) for u in candidates]
+        scored = [f(u) for u in candidates]
+        fitness = [v for v, _ in scored]
         es.tell(candidates, fitness)
-        evaluations += len(candidates)
         iteration += 1
         since_best += 1
-        k = int(np.argmin(fitness))
-        if fitness[k] < best_f:
-            best_f, best_u, since_best = fitness[k], np.array(candidates[k]), 0
-        history.append([evaluations, best_f])
+        feasible = [k for k, (_, ok) in enumerate(scored) if ok]
+        if feasible:
+            k = min(feasible, key=lambda j: fitness[j])
+            if fitness[k] < best_f:
+                best_f, best_u, since_best = fitness[k], np.array(candidates[k]), 0
+        history.append([evaluations, min(best_f, 1.0)])
         reason = stop.reason(since_best=since_best, evaluations=evaluations, best=best_f, iteration=iteration)
         if reason:
             break
-    sensors = [PlacedSensor(t, p) for t, p in zip(types, decode(best_u))]
-    score_layout(evaluator, sensors)
+    sensors = []
+    if best_u is None:
+        reason = f"{reason}: no feasible layout found"
+    else:
+        sensors = [PlacedSensor(t, p) for t, p in zip(types, decode(best_u))]
+        score_layout(evaluator, sensors)
     return PlacementResult(algorithm="glob", npde=best_f, sensors=sensors, evaluations=evaluations,
                            iterations=iteration, wall_time_s=time.perf_counter() - t0, seed=seed,
                            history=history, stop_reason=reason)
