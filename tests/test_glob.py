@@ -5,29 +5,13 @@ import numpy as np
 import pytest
 
 from twin.figures import best_so_far, convergence_png
-from twin.placement.camera import Camera
 from twin.placement.cc import CCConfig, CooperativeCMA, StopCriteria
-from twin.placement.cost import NPDEEvaluator, Region
+from twin.placement.cost import NPDEEvaluator
 from twin.placement.glob import run_glob
 from twin.placement.species import DownwardCamera2D
 
-CAM = Camera(0.010, (10e-6, 10e-6), (40.0, 70.0))
-DENSITY = 0.3e6
-BOX = [(-0.5, -0.5), (4.5, -0.5), (4.5, 4.5), (-0.5, 4.5)]
-PATCHES = [(0.0, 0.0), (4.0, 0.0), (0.0, 4.0)]
-
-
-def patches_region(centres, per_patch=150, seed=0):
-    rng = np.random.default_rng(seed)
-    pts = np.vstack([np.column_stack([rng.uniform(cx - 0.3, cx + 0.3, per_patch),
-                                      rng.uniform(cy - 0.3, cy + 0.3, per_patch), np.zeros(per_patch)])
-                     for cx, cy in centres])
-    m = len(pts)
-    return Region(pts, np.tile([0.0, 0.0, 1.0], (m, 1)), np.full(m, DENSITY), area=0.36 * len(centres))
-
-
-def sensor_type():
-    return DownwardCamera2D(CAM, ((-0.5, -0.5), (4.5, 4.5)), (0.1, 3.0), (0.3, 0.4), BOX)
+# the analytic patches and camera of tests/test_cc.py (three 0.6 m squares, each within one footprint)
+from test_cc import BOX, CAM, PATCHES, patches_region, sensor_type  # noqa: E402
 
 
 class NoWestHalf(DownwardCamera2D):
