@@ -37,13 +37,6 @@ def main() -> int:
     suites = {}
     names = args.configs.split(",")
     for name in names:
-        # the fleet's bound is the first configuration's (its runs' layouts among the candidates), for all: one
-        # integer programme per scene, and every configuration judged against the same figure
-        for cached in (out / names[0]).glob("*_bound.json"):
-            target = out / name / cached.name
-            if name != names[0] and not target.exists():
-                target.parent.mkdir(parents=True, exist_ok=True)
-                target.write_text(cached.read_text())
         suites[name] = experiment_suite(args.folder, seeds=args.seeds, out=out / name,
                                         executor=LocalExecutor(args.jobs), overrides="{optimiser: {%s}}" % CONFIGS[name])
         (out / "ablation.md").write_text(ablation_markdown(suites, args.seeds))

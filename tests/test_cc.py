@@ -88,6 +88,9 @@ def test_stops_at_the_evaluation_budget_and_at_the_target():
     assert r.stop_reason == "budget" and r.evaluations < 500 + 8 * 5
     r = CooperativeCMA(ev, [sensor_type()], CCConfig(stop=StopCriteria(target_npde=0.5)), seed=0).run()
     assert r.stop_reason == "target" and r.npde <= 0.5
+    fixed = CCConfig(n_initial=2, fixed_n=True, stop=StopCriteria(target_npde=0.5, patience=200))
+    r = CooperativeCMA(ev, [sensor_type()], fixed, seed=0).run()  # a fixed n has no removal trial to wait for
+    assert r.stop_reason == "target" and len(r.sensors) == 2
 
 
 def test_the_network_a_removal_leaves_is_scored_before_a_species_is_added():

@@ -74,3 +74,11 @@ def test_the_suite_refuses_a_folder_without_3d_scenes_in_one_line(tmp_path, caps
     assert main(["experiment", "suite", str(tmp_path), "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "holds no 3D scenario" in err[0]
+
+
+def test_two_scenes_of_one_name_are_refused_in_one_line(tmp_path, capsys):
+    for copy in ("a.yaml", "b.yaml"):
+        shutil.copy(SCENARIOS / "single_picture.yaml", tmp_path / copy)
+    assert main(["experiment", "suite", str(tmp_path), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "b.yaml: name:" in err[0] and "needs its own" in err[0]

@@ -36,7 +36,7 @@ from .perception.cloud import depth_image_to_cloud_W
 from .perception.lidar import planar_scan_W
 from .perception.octomap_map import OccupancyMap
 from .perception.quality import map_quality
-from .pipeline import VALIDATION, cc_config, combination_of, refined
+from .pipeline import VALIDATION, cc_config, combination_of, npde_on, refined
 from .pipeline3d import KeepApart, Problem3D, out_of_sample_npde3d, robot_start
 from .placement.camera import pixel_density
 from .placement.cc import CooperativeCMA, IslandCC, StopCriteria, make_cc
@@ -957,7 +957,9 @@ class Mission:
             if stopped:
                 self.stop_reason = stopped
                 break
-            if o.target_npde is not None and npde_map <= o.target_npde:  # the fleet stands where it should
+            # the fleet stands where it should: covered as CC counts it (the target less its Monte-Carlo margin)
+            if o.target_npde is not None and npde_map <= self.cc.tolerance and (
+                    mp.validation is None or npde_on(mp.validation, [s for _, s in placed]) <= self.cc.tolerance):
                 self.stop_reason = "target"
                 break
             if self.stop_reason == "sim-time":

@@ -154,8 +154,8 @@ def optimiser_checks(o: OptimiserSpec, need) -> None:
     need(o.n >= 1, "optimiser.n", f"must be >= 1, got {o.n}")
     need(len(o.sigma0) == 2 and all(0 < v < math.inf for v in o.sigma0), "optimiser.sigma0",
          f"must be [metres, degrees], both > 0, got {o.sigma0}")
-    need(len(o.gamma) == 2 and all(0 <= v < math.inf for v in o.gamma), "optimiser.gamma",
-         f"must be [metres, degrees], both >= 0, got {o.gamma}")
+    need(len(o.gamma) == 2 and all(0 < v < math.inf for v in o.gamma), "optimiser.gamma",
+         f"must be [metres, degrees], both > 0 (the refinement starts from it), got {o.gamma}")
     need(o.floor in ("std", "variance"), "optimiser.floor", f"must be 'std' or 'variance', got {o.floor!r}")
     need(o.species_init in ("random", "aimed"), "optimiser.species_init", "must be 'random' or 'aimed'")
     need(o.offspring >= 1, "optimiser.offspring", "must be >= 1")

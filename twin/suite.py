@@ -8,6 +8,7 @@ interface, written one file each as they finish, so an interrupted suite resumes
 """
 from __future__ import annotations
 
+import hashlib
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -18,6 +19,7 @@ from .executor import Executor, LocalExecutor
 from .experiments import Job3D, run_job3d, run_jobs
 from .pipeline import write_json
 from .scenario import Scenario3d, load_scenario
+from .typed_yaml import ConfigError
 
 # A run fails when its out-of-sample NPDE exceeds max(FAIL_FLOOR, FAIL_RATIO x the fleet's bound) (issue 15):
 # 1.5x is the paper's own margin to the limit (Sec. VI-B), and 0.02 the paper's 3D figures' scale (0.0077 to
@@ -36,7 +38,9 @@ class SuiteJob(Job3D):
 
     @property
     def key(self) -> str:
-        return f"{self.scene}_{self.algorithm}_s{self.seed}"
+        """Scene, algorithm, seed, and the overrides' digest: a suite resumed with other overrides runs again."""
+        tag = f"_{hashlib.sha1(self.overrides.encode()).hexdigest()[:8]}" if self.overrides else ""
+        return f"{self.scene}_{self.algorithm}_s{self.seed}{tag}"
 
 
 def suite_scenarios(folder: Path) -> tuple[list[tuple[str, Path]], list[Path]]:
@@ -44,10 +48,13 @@ def suite_scenarios(folder: Path) -> tuple[list[tuple[str, Path]], list[Path]]:
     scenes, skipped = [], []
     for path in sorted(Path(folder).glob("*.yaml")):
         s = load_scenario(path)
-        if isinstance(s, Scenario3d):
-            scenes.append((s.name, path))
-        else:
+        if not isinstance(s, Scenario3d):
             skipped.append(path)
+            continue
+        twin = next((p for name, p in scenes if name == s.name), None)
+        if twin is not None:  # the runs are filed by name
+            raise ConfigError(path, "name", f"{s.name!r} is also the name of {twin}; every scene needs its own")
+        scenes.append((s.name, path))
     return scenes, skipped
 
 
@@ -55,16 +62,18 @@ def scene_bound(path: Path, records: list[dict], *, out: Path, overrides: str, c
     """`fleet_bound` on the scenario's seed-0 samples with the runs' layouts among the candidates; kept in
     out/<scene>_bound.json for the same runs, so a resumed suite does not solve the programme again."""
     from .pipeline3d import build_problem3d, fleet_bound, layout_from_record
-    keys = sorted(r["job_key"] for r in records)
+    keys = sorted(r["job_key"] for r in records)  # a key holds the overrides' digest
+    poses = [[s["params"] for s in r["sensors"]] for r in sorted(records, key=lambda r: r["job_key"])]
     cache = out / f"{records[0]['scenario']}_bound.json"
     if cache.exists():
         stored = json.loads(cache.read_text())
-        if stored.get("runs") == keys and stored.get("candidates_per_type") == candidates:
+        if stored.get("runs") == keys and stored.get("candidates_per_type") == candidates and \
+                stored.get("poses") == poses:  # the same runs' layouts among the candidates
             return stored
     problem = build_problem3d(load_scenario(path, override_text=overrides or None), seed=0)
     bound = fleet_bound(problem, candidates=candidates, seed=0, time_limit=BOUND_TIME_LIMIT_S,
                         layouts=[layout_from_record(problem, r) for r in records])
-    bound.update(runs=keys, candidates_per_type=candidates)
+    bound.update(runs=keys, candidates_per_type=candidates, poses=poses)
     write_json(cache, bound)
     return bound
 

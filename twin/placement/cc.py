@@ -295,13 +295,14 @@ class CooperativeCMA(_Run):
             for sp in weak:
                 self._remove_species(sp)  # lines 16-17: 𝔓 and 𝔋 lose the unproductive species
                 self.events.append((self.iteration, "remove", len(self.population), current))
-            if weak:  # the smaller network is scored before a species is added (it may be the best yet)
-                self._consider(self.network_npde())
+            # the smaller network is scored before a species is added (it may be the best yet; then its own
+            # removal trial waits for the next stagnation)
+            new_best = bool(weak) and self._consider(self.network_npde())
             # Beyond the paper (with a target): once the incumbent meets the target, a stagnating network
             # tries, once per incumbent, to do with one sensor fewer: it drops its weakest species if none
             # was weak, does not grow back at once, and gets two patience windows to succeed.
             incumbent_covered = self._best_key[0] <= self.tolerance
-            shrink = incumbent_covered and self._trial_for != self._best_key and \
+            shrink = incumbent_covered and self._trial_for != self._best_key and not new_best and \
                 len(self.population) + len(weak) > 1
             if shrink:
                 if not weak:
@@ -311,7 +312,8 @@ class CooperativeCMA(_Run):
                 self._trial_for, self._since_best = self._best_key, -cfg.stop.patience
             for sp in self.population:  # lines 18-19: diversification
                 sp.es.double_step()
-            covered = self.network_npde() <= self.tolerance
+            covered = self._key_of(self.network_npde(), [sp.sensor(sp.es.x) for sp in self.population])[0] \
+                <= self.tolerance  # on the validation samples too
             if not (covered or shrink) and self._add_species():  # lines 20-21
                 self.events.append((self.iteration, "add", len(self.population), current))
                 self._consider(self.network_npde())
@@ -383,7 +385,8 @@ class CooperativeCMA(_Run):
         or its removal trial (one sensor fewer) has had a patience window and failed."""
         if not self.best_layout or self._best_key[0] > self.tolerance:
             return False
-        return len(self.best_layout) == 1 or (self._trial_for == self._best_key and self._since_best >= 0)
+        return self.config.fixed_n or len(self.best_layout) == 1 or \
+            (self._trial_for == self._best_key and self._since_best >= 0)
 
     def _key_of(self, npde_value: float, sensors: list[Sensor]) -> tuple[float, int, float]:
         """Order of layouts: NPDE clipped at the target (covered layouts tie), then fewer sensors, then NPDE. A
@@ -496,6 +499,10 @@ class IslandCC(_Run):
     @property
     def evaluator(self):
         return self.islands[0].evaluator
+
+    @property
+    def tolerance(self) -> float:
+        return self.islands[0].tolerance
 
     def network_npde(self) -> float:
         return self.leader.network_npde()
