@@ -113,8 +113,14 @@ def out_of_sample_npde(scenario: Scenario, sensors: list[PlacedSensor], *, seed:
                        factor: int = OUT_OF_SAMPLE_FACTOR) -> OutOfSample:
     """What a user gets (2D): the layout's NPDE on `factor` x as many fresh samples of the polygon as the
     optimiser had, drawn from the seed's OUT_OF_SAMPLE stream (the optimiser's are IN_SAMPLE), same f_c."""
-    region = polygon_samples(scenario, seed=seed, stream=OUT_OF_SAMPLE, factor=factor)
-    return OutOfSample(npde_on(NPDEEvaluator(region, combination=combination_of(scenario)), sensors), region.size)
+    evaluator = resampled_evaluator(scenario, seed=seed, stream=OUT_OF_SAMPLE, factor=factor)
+    return OutOfSample(npde_on(evaluator, sensors), evaluator.region.size)
+
+
+def resampled_evaluator(scenario: Scenario, *, seed: int, stream: int, factor: int = 1) -> NPDEEvaluator:
+    """Eq. (9) with the scenario's f_c on the polygon drawn again (`polygon_samples`)."""
+    return NPDEEvaluator(polygon_samples(scenario, seed=seed, stream=stream, factor=factor),
+                         combination=combination_of(scenario))
 
 
 def build_problem(scenario: Scenario, *, seed: int) -> Problem2D:
@@ -173,8 +179,8 @@ def run_algorithm(problem: Problem2D, *, algorithm: str, seed: int, n: int | Non
     stop = stop_criteria(s)
     if algorithm == "cc":
         cfg = replace(cc_config(s), n_initial=n)
-        validation = None if s.optimiser.target_npde is None else NPDEEvaluator(
-            polygon_samples(s, seed=problem.seed, stream=VALIDATION), combination=combination_of(s))
+        validation = None if s.optimiser.target_npde is None else \
+            resampled_evaluator(s, seed=problem.seed, stream=VALIDATION)
         result = make_cc(problem.evaluator, [problem.sensor_type], cfg, populations=s.optimiser.populations,
                          recombine_every=s.optimiser.recombine_every, seed=seed, on_iteration=on_iteration,
                          validation=validation).run()

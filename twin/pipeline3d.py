@@ -153,27 +153,29 @@ def evaluator3d(scenario: Scenario3d, region: Region, backend: str, twin: Twin, 
     return NPDEEvaluator(region, combination=combination_of(scenario), visibility=visibility)
 
 
+def resampled_evaluator3d(problem: Problem3D, *, seed: int, stream: int, factor: int = 1) -> NPDEEvaluator:
+    """Eq. (9) on the region drawn again (`factor` x as many samples, from the seed's `stream`), with the problem's
+    visibility backend built on those samples and its f_c, on the problem's own geometry (nothing rebuilt)."""
+    region = region_samples3d(problem.scenario, problem.scene, problem.V, problem.F, problem.virtual_camera,
+                              problem.X_WV, seed=seed, stream=stream, factor=factor)
+    return evaluator3d(problem.scenario, region, problem.backend, problem.twin, problem.checker, problem.V, problem.F)
+
+
 def out_of_sample_npde3d(problem: Problem3D, sensors: list[PlacedSensor], *, seed: int | None = None,
                          factor: int = OUT_OF_SAMPLE_FACTOR) -> OutOfSample:
-    """What a user gets (3D): the layout's NPDE on the region drawn again, `factor` x as many samples from the
-    seed's OUT_OF_SAMPLE stream (default seed: the problem's), with the problem's visibility backend built on
-    those samples and its f_c, on the problem's own geometry (V, F, scene, diagram: nothing rebuilt)."""
-    seed = problem.seed if seed is None else seed
-    region = region_samples3d(problem.scenario, problem.scene, problem.V, problem.F, problem.virtual_camera,
-                              problem.X_WV, seed=seed, stream=OUT_OF_SAMPLE, factor=factor)
-    evaluator = evaluator3d(problem.scenario, region, problem.backend, problem.twin, problem.checker, problem.V,
-                            problem.F)
-    return OutOfSample(npde_on(evaluator, sensors), region.size)
+    """What a user gets (3D): the layout's NPDE on `factor` x as many fresh samples, from the seed's
+    OUT_OF_SAMPLE stream (default seed: the problem's)."""
+    evaluator = resampled_evaluator3d(problem, seed=problem.seed if seed is None else seed, stream=OUT_OF_SAMPLE,
+                                      factor=factor)
+    return OutOfSample(npde_on(evaluator, sensors), evaluator.region.size)
 
 
 def validation_evaluator3d(problem: Problem3D) -> NPDEEvaluator | None:
-    """Eq. (9) on the region drawn again from the VALIDATION stream (as many samples, the same backend), on which
-    CC checks that a layout meets the target; None without a target."""
+    """The VALIDATION draw (as many samples), on which CC checks that a layout meets the target; None without
+    a target."""
     if problem.scenario.optimiser.target_npde is None:
         return None
-    region = region_samples3d(problem.scenario, problem.scene, problem.V, problem.F, problem.virtual_camera,
-                              problem.X_WV, seed=problem.seed, stream=VALIDATION)
-    return evaluator3d(problem.scenario, region, problem.backend, problem.twin, problem.checker, problem.V, problem.F)
+    return resampled_evaluator3d(problem, seed=problem.seed, stream=VALIDATION)
 
 
 def _check_starts_apart(scenario: Scenario3d, file) -> None:

@@ -312,7 +312,7 @@ class CooperativeCMA(_Run):
                 self._trial_for, self._since_best = self._best_key, -cfg.stop.patience
             for sp in self.population:  # lines 18-19: diversification
                 sp.es.double_step()
-            covered = self._key_of(self.network_npde(), [sp.sensor(sp.es.x) for sp in self.population])[0] \
+            covered = self._key_of(self.network_npde(), self._network())[0] \
                 <= self.tolerance  # on the validation samples too
             if not (covered or shrink) and self._add_species():  # lines 20-21
                 self.events.append((self.iteration, "add", len(self.population), current))
@@ -402,13 +402,17 @@ class CooperativeCMA(_Run):
             return (tol, n, npde_value)
         return (math.nextafter(tol, math.inf), 0, npde_value)
 
+    def _network(self) -> list[Sensor]:
+        """𝔋: every species' representative as a sensor."""
+        return [sp.sensor(sp.es.x) for sp in self.population]
+
     def _consider(self, current: float) -> bool:
         """Beyond the paper's bookkeeping: every network 𝔋 that is scored (line 14, and after lines 16-17 and
         20-21 change it) becomes the incumbent if it is better in the order of layouts and meets (6). Recording
         only line 14's network loses the one left by a removal when a species is added in the same step."""
         if (max(current, self.tolerance), len(self.population), current) >= self._best_key:
             return False  # not better even if the validation samples agreed
-        key = self._key_of(current, [sp.sensor(sp.es.x) for sp in self.population])
+        key = self._key_of(current, self._network())
         if key >= self._best_key:
             return False
         contrib = self.contributions()  # eq. (11), once per candidate best
