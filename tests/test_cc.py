@@ -398,126 +398,113 @@ def test_the_refinement_runs_by_default_within_as_many_densities_again_as_alg1_s
     assert result.evaluations + 300 <= capped.evaluations <= result.evaluations + 300 + 11 * 3
 
 
-# --- filling the fleet after the polish (polish.filled_layout, polish.filled_result) ----------------------------
+# --- re-choosing the fleet's poses after Alg. 1 (swap.swapped_layout, swap.swapped_result) --------------------
 
 def _over(t, patches):
     return [PlacedSensor(t, np.array([cx, cy, 1.5, 0.0])) for cx, cy in patches]
 
 
-def _two_of_four(patches):
-    """A region of `patches`, a fleet of 4 cameras, and a CC result whose layout is two cameras over the first
-    two patches (so the fill has room for two more)."""
-    ev = NPDEEvaluator(patches_region(patches))
-    t = sensor_type(max_count=4)
-    two = _over(t, patches[:2])
-    result = dataclasses.replace(CooperativeCMA(ev, [t], CCConfig(stop=StopCriteria(patience=5)), seed=0).run(),
-                                 sensors=two, npde=score_layout(ev, two))
-    return ev, t, two, result
+def _result_with(ev, t, layout):
+    """A CC result on `ev` whose incumbent is `layout`."""
+    return dataclasses.replace(CooperativeCMA(ev, [t], CCConfig(stop=StopCriteria(patience=5)), seed=0).run(),
+                               sensors=layout, npde=score_layout(ev, layout))
 
 
-def test_the_fill_adds_an_unused_robot_where_it_lowers_the_npde_most():
-    from twin.placement.polish import filled_layout
+@pytest.mark.parametrize("p", [np.inf, 2.0])
+def test_the_npde_with_each_candidate_added_is_eq9_of_each_network(p):
+    from twin.placement.cost import Combination
+    region = patches_region(PATCHES)
+    rng = np.random.default_rng(0)
+    weighted = dataclasses.replace(region, weights=rng.uniform(0.5, 2.0, region.size))
+    for r in (region, weighted):
+        ev = NPDEEvaluator(r, combination=Combination(p))
+        D = rng.uniform(0.0, 2 * DENSITY, (600, r.size)) * (rng.random((600, r.size)) < 0.3)
+        network = list(D[:2])
+        got = ev.npde_with_each(ev.combination.partial(np.array(network)), D, chunk=128)
+        assert got == pytest.approx([ev.npde_of_densities(network + [d]) for d in D], abs=1e-12)
+
+
+def test_the_swap_adds_an_unused_robot_where_it_lowers_the_npde_most():
+    from twin.placement.swap import swapped_layout
     ev = NPDEEvaluator(patches_region(PATCHES))
     t = sensor_type(max_count=3)
     two = _over(t, PATCHES[:2])
     before = score_layout(ev, two)
-    filled, spent = filled_layout(ev, two, [t], rng=np.random.default_rng(0), per_type=300)
-    assert len(filled) == 3 and filled[:2] == two and spent == 300 + 2
-    new = filled[2].params
-    assert np.argmin([np.hypot(*(new[:2] - np.array(c))) for c in PATCHES]) == 2  # over the patch nobody sees
-    assert score_layout(ev, filled) < before - 0.05  # random candidates only (the 2D cameras do not aim)
-    # no room in the fleet: nothing to add, nothing spent
-    full = _over(sensor_type(max_count=2), PATCHES[:2])
-    assert filled_layout(ev, full, [full[0].sensor_type], rng=np.random.default_rng(0)) == (full, 0)
-    # the keep-apart rule holds the new robot too: 5 m apart in (x, y) leaves no place beside the other two
-    far = lambda ta, qa, tb, qb: np.hypot(*(np.asarray(qa)[:2] - np.asarray(qb)[:2])) >= 5.0
-    assert filled_layout(ev, two, [t], apart=far, rng=np.random.default_rng(0), per_type=300)[0] == two
-    # a covered region: no candidate lowers eq. (9), so none is added
+    out, f, spent = swapped_layout(ev, two, [t], rng=np.random.default_rng(0), per_type=300)
+    assert len(out) == 3 and spent == 300 + 2 and f == pytest.approx(score_layout(ev, out))
+    assert any(np.argmin([np.hypot(*(s.params[:2] - np.array(c))) for c in PATCHES]) == 2
+                                   for s in out)  # a robot over the patch nobody saw
+    assert f < before - 0.05  # random candidates only (the 2D cameras do not aim)
+    # the keep-apart rule holds every robot: 4.5 m apart in (x, y), with robots over patches 1 and 2 (5.7 m
+    # apart), leaves no place for one over patch 0 (4 m from each): two patches of three stay the best
+    far = lambda ta, qa, tb, qb: np.hypot(*(np.asarray(qa)[:2] - np.asarray(qb)[:2])) >= 4.5
+    apart_two = _over(t, PATCHES[1:])
+    out, f, _ = swapped_layout(ev, apart_two, [t], apart=far, rng=np.random.default_rng(0), per_type=300)
+    assert all(far(None, a.params, None, b.params) for i, a in enumerate(out) for b in out[i + 1:])
+    assert f == pytest.approx(score_layout(ev, apart_two)) and len(out) == 2
+    # a covered region: nothing lowers eq. (9), the layout comes back as it was
     three = _over(sensor_type(max_count=5), PATCHES)
     assert score_layout(ev, three) == 0.0
-    assert len(filled_layout(ev, three, [three[0].sensor_type], rng=np.random.default_rng(0),
-                             per_type=100)[0]) == 3
+    out, f, _ = swapped_layout(ev, three, [three[0].sensor_type], rng=np.random.default_rng(0), per_type=100)
+    assert f == 0.0 and sorted(s.params.tolist() for s in out) == sorted(s.params.tolist() for s in three)
 
 
-def test_a_polish_from_a_start_that_breaks_constraint_6_returns_only_a_layout_that_meets_it():
-    from twin.placement.polish import contribution_shortfall, polish_layout
-    ev = NPDEEvaluator(patches_region(PATCHES))
-    t = sensor_type()
-    # the third camera only grazes patch 2 (at y 2.7 instead of 4): it removes 3.5 % of the error, T_c is 8.3 %
-    short = _over(t, PATCHES[:2]) + [PlacedSensor(t, np.array([0.0, 2.7, 1.5, 0.0]))]
-    f0 = score_layout(ev, short)
-    c = [s.contribution for s in short]
-    assert min(c) < 0.25 / 3
-    assert contribution_shortfall(c, 0.25 / 3, f0) == pytest.approx((1 - f0) * (0.25 / 3 - min(c)))
-    p = polish_layout(ev, short, sigma0=STEP, patience=20, penalise_shortfall=True, seed=0)
-    assert p.npde < 0.01 and p.npde == pytest.approx(score_layout(ev, p.layout))
-    assert min(s.contribution for s in p.layout) >= 0.25 / 3  # the third went over patch 2
-    f = [h[1] for h in p.history]
-    assert f[0] == np.inf and all(b <= a for a, b in zip(f, f[1:]))
+def test_the_swap_moves_a_robot_off_a_patch_another_already_covers_when_the_fleet_has_no_room():
+    # what the fill could not do: two robots over patch 0 and a fleet of two; one of them belongs over patch 1
+    from twin.placement.swap import swapped_layout
+    ev = NPDEEvaluator(patches_region(PATCHES[:2]))
+    t = sensor_type(max_count=2)
+    doubled = _over(t, [PATCHES[0], (0.1, 0.1)])
+    before = score_layout(ev, doubled)
+    assert before > 0.45  # patch 1 unseen: half the samples
+    out, f, _ = swapped_layout(ev, doubled, [t], rng=np.random.default_rng(0), per_type=300)
+    assert len(out) == 2 and f == pytest.approx(score_layout(ev, out))
+    assert f < before - 0.15  # random candidates only (the 2D cameras do not aim): part of patch 1 seen
+    nearest = sorted(int(np.argmin([np.hypot(*(s.params[:2] - np.array(c))) for c in PATCHES[:2]])) for s in out)
+    assert nearest == [0, 1]
+    assert min(s.contribution for s in out) >= 0.25 / 2  # constraint (6), contributions set
 
 
-def test_a_filled_result_uses_the_whole_fleet_and_does_not_depend_on_the_layouts_order():
-    from twin.placement.polish import filled_result, polished_result
-    ev, t, two, result = _two_of_four(PATCHES + [(2.0, 2.0)])
-    kw = dict(sigma0=STEP, patience=10, seed=0)
-    out = filled_result(ev, result, [t], fill_candidates=300, **kw)
-    assert len(out.sensors) == 4 and out.npde < 0.01 < result.npde
+def test_the_swap_keeps_constraint_6_and_does_not_depend_on_the_layouts_order():
+    from twin.placement.swap import swapped_layout, swapped_result
+    patches = PATCHES + [(2.0, 2.0)]
+    ev = NPDEEvaluator(patches_region(patches))
+    t = sensor_type(max_count=4)
+    two = _over(t, patches[:2])
+    result = _result_with(ev, t, two)
+    out = swapped_result(ev, result, [t], per_type=300, seed=0)
+    assert len(out.sensors) == 4 and out.npde < result.npde - 0.1  # random candidates: parts of the patches
     assert out.npde == pytest.approx(score_layout(ev, out.sensors))
-    assert min(s.contribution for s in out.sensors) >= 0.25 / 4  # constraint (6)
-    assert out.events[-1] == (result.iterations, "fill", 4, out.npde)
-    assert out.history[:len(result.history)] == result.history and out.history[-1][1] == out.npde
-    assert out.evaluations > result.evaluations + 300  # the candidates, then the polish
-    swapped = filled_result(ev, dataclasses.replace(result, sensors=two[::-1]), [t], fill_candidates=300, **kw)
-    assert _without_wall_time(swapped) == _without_wall_time(out)  # a result.json lists robots by name
-    # through polished_result: the polish, then the fill, both recorded; no fleet, no fill
-    both = polished_result(ev, result, fleet=[t], fill_candidates=300, **kw)
-    assert [e[1] for e in both.events[-2:]] == ["polish", "fill"] and both.npde < 0.01
-    assert polished_result(ev, result, **kw).events[-1][1] == "polish"
-    # a fixed n (no constraint 6) is never filled
-    fixed = polished_result(ev, result, fleet=[t], fill_candidates=300, contribution_factor=None, **kw)
-    assert fixed.events[-1][1] == "polish" and len(fixed.sensors) == 2
+    assert min(s.contribution for s in out.sensors) >= 0.25 / 4
+    assert out.events[-1] == (result.iterations, "swap", 4, out.npde)
+    assert out.history[:len(result.history)] == result.history and out.history[-1] == [out.evaluations, out.npde]
+    assert out.evaluations == result.evaluations + 300 + 2
+    reversed_ = swapped_result(ev, dataclasses.replace(result, sensors=two[::-1]), [t], per_type=300, seed=0)
+    assert _without_wall_time(reversed_) == _without_wall_time(out)  # a result.json lists robots by name
+    # T_c above what any second robot can give: the search keeps to one robot's networks
+    strict, f, _ = swapped_layout(ev, two[:1], [t], rng=np.random.default_rng(0), per_type=300,
+                                  contribution_factor=2.0)
+    assert len(strict) == 1
 
 
-def test_when_the_filled_polish_never_meets_constraint_6_its_weakest_robots_are_dropped(monkeypatch):
-    import twin.placement.polish as polish
-    ev, t, two, result = _two_of_four(PATCHES)
-    # a polish that met (6) nowhere, whose best regardless of (6) has a fourth robot over patch 0 again
-    best = [np.array([cx, cy, 1.5, 0.0]) for cx, cy in PATCHES + [PATCHES[0]]]
-    seen = []
-
-    def no_layout_meets_6(evaluator, layout, **kwargs):
-        seen.append(kwargs["penalise_shortfall"])
-        return polish.Polished(layout, np.inf, 7, 1, [[4, np.inf], [7, np.inf]], best)
-    monkeypatch.setattr(polish, "polish_layout", no_layout_meets_6)
-    before = ev.density_evaluations
-    out = polish.filled_result(ev, result, [t], fill_candidates=50, sigma0=STEP, patience=10, seed=0)
-    assert seen == [True]
-    assert len(out.sensors) == 3 and out.npde == 0.0  # the twin over patch 0 went, as Alg. 1 would drop it
-    assert min(s.contribution for s in out.sensors) >= 0.25 / 3
-    assert out.events[-1] == (result.iterations, "fill", 3, 0.0) and out.history[-1] == [out.evaluations, 0.0]
-    assert out.evaluations - result.evaluations == ev.density_evaluations - before + 7  # the fake's 7 too
-    # and when dropping does not beat the start, the start stays
-    best[:] = [np.array([0.0, 0.0, 1.5, 0.0])] * 4
-    kept = polish.filled_result(ev, result, [t], fill_candidates=50, sigma0=STEP, patience=10, seed=0)
-    assert kept.npde == result.npde and len(kept.sensors) == 2
-
-
-def test_the_fill_stays_within_the_evaluation_budget_and_runs_only_when_the_scenario_asks():
+def test_the_refinement_swaps_then_polishes_within_its_budget_and_only_when_the_scenario_asks():
     from twin.pipeline import refined
-    from twin.placement.polish import polished_result
-    ev, t, two, result = _two_of_four(PATCHES + [(2.0, 2.0)])
-    for cap in (400, 2000, 4000):
-        before = ev.density_evaluations
-        out = polished_result(ev, result, fleet=[t], fill_candidates=1000, sigma0=STEP, patience=10,
-                              max_evaluations=cap, seed=0)
-        real = ev.density_evaluations - before
-        assert out.evaluations - result.evaluations == real  # every density counted
-        assert real <= cap + 4 * 13  # checked once per generation: one more of pycma's 13 candidates of 4
-        # 400: the first polish spends it all; then the fill's candidates get at most half of what is left
-        assert [e[1] for e in out.events[-2:]] == (["best", "polish"] if cap == 400 else ["polish", "fill"])
-    assert len(out.sensors) == 4 and out.npde < 0.05 < result.npde
+    patches = PATCHES + [(2.0, 2.0)]
+    ev = NPDEEvaluator(patches_region(patches))
+    t = sensor_type(max_count=4)
+    result = _result_with(ev, t, _over(t, patches[:2]))
     o = OptimiserSpec(patience=10, gamma=list(STEP))
-    result = dataclasses.replace(result, evaluations=5000)  # as if Alg. 1 had spent 5000: the step may too
-    assert [e[1] for e in refined(ev, result, o).events[-1:]] == ["polish"]  # no fleet (2D): no fill
-    filled = refined(ev, result, o, fleet=[t])
-    assert [e[1] for e in filled.events[-2:]] == ["polish", "fill"] and len(filled.sensors) == 4
+    for cap in (600, 2000, 4000):
+        before = ev.density_evaluations
+        out = refined(ev, dataclasses.replace(result, evaluations=cap), o, fleet=[t])
+        real = ev.density_evaluations - before
+        assert out.evaluations - cap == real  # every density counted
+        assert real <= cap + 4 * 13  # checked once per generation: one more of pycma's 13 candidates of 4
+        assert [e[1] for e in out.events[-2:]] == ["swap", "polish"]
+        assert len(out.sensors) == 4 and out.npde < result.npde - 0.1  # random candidates: parts of the patches
+        assert out.npde == pytest.approx(score_layout(ev, out.sensors))
+    assert [e[1] for e in refined(ev, dataclasses.replace(result, evaluations=4000), o).events[-1:]] == \
+        ["polish"]  # no fleet (2D): no swap
+    fixed = refined(ev, dataclasses.replace(result, evaluations=4000), dataclasses.replace(o, fixed_n=True),
+                    fleet=[t])  # a fixed n (no constraint 6) keeps its robots
+    assert fixed.events[-1][1] == "polish" and len(fixed.sensors) == 2

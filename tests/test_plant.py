@@ -319,15 +319,15 @@ def test_robot_bodies_everyone_uses_are_the_models_collision_shapes(museum):
 
 def test_the_building_polish_improves_cc_and_keeps_robots_free_and_apart():
     from twin.pipeline3d import KeepApart
-    # the building as committed (polish on), at a reduced budget: one island, 400 samples, CC's patience 15,
-    # then the polish in what is left of 12,000 evaluations
+    # the building as committed (refinement on), at a reduced budget: one island, 400 samples, patience 15,
+    # then the swap and the polish in what is left of 12,000 evaluations
     scenario = load_scenario(ROOT / "scenarios/building.yaml", override_text=(
         "{region: {samples: 400}, optimiser: {populations: 1, recombine_every: 0, max_evaluations: 12000, "
         "patience: 15}}"))
     problem = build_problem3d(scenario, seed=0)
     r = run_placement3d(problem, algorithm="cc", seed=0)
     polish = [e for e in r.events if e[1] == "polish"]
-    assert len(polish) == 1 and r.events[-1] == polish[0]  # the polish spent the budget: no fill after it
+    assert len(polish) == 1 and r.events[-1] == polish[0]  # the swap, then the polish in what is left
     before = [e for e in r.events if e[1] == "best"][-1][3]  # CC's incumbent
     assert r.npde <= before  # never worse (with Alg. 1's finer floor, CC leaves it little here: 0.3903 both)
     assert r.evaluations == r.history[-1][0] and r.history[-1][1] == r.npde
@@ -343,18 +343,17 @@ def test_the_building_polish_improves_cc_and_keeps_robots_free_and_apart():
     b = fleet_bound(problem, candidates=200, seed=0, layouts=[r.sensors], time_limit=30)
     assert 0.05 < b["lp_bound_npde"] <= b["bound_npde"] + 1e-9 <= r.npde + 1e-9
     assert b["bound_npde"] <= b["layout_npde"] + 1e-9
-    # the fill (polish.filled_result): CC used 5 robots here; without its weakest, 4 are left and there is
-    # room for 4 more; robots are added, free of the debris and apart from the others, within 4 + 4, and (6)
-    # holds
+    # the swap (swap.swapped_result): CC used 5 robots here; without its weakest, 4 are left and there is
+    # room for 4 more; robots are added or moved, free of the debris and apart from the others, within 4 + 4,
+    # and (6) holds
     import dataclasses
-    from twin.placement.polish import filled_result
+    from twin.placement.swap import swapped_result
     weakest = min(r.sensors, key=lambda s: s.contribution)
     fewer = [s for s in r.sensors if s is not weakest]
     short = dataclasses.replace(r, sensors=fewer, npde=score_layout(problem.evaluator, fewer))
-    f = filled_result(problem.evaluator, short, problem.types, fill_candidates=100, apart=KeepApart(scenario),
-                      sigma0=(0.05, 2.0), patience=5, max_evaluations=1500, seed=0)
-    assert f.events[-1][:2] == (r.iterations, "fill")
-    assert len(f.sensors) > len(fewer) and f.npde < short.npde - 0.05  # here: 4 robots 0.45 -> 6 robots 0.24
+    f = swapped_result(problem.evaluator, short, problem.types, per_type=100, apart=KeepApart(scenario), seed=0)
+    assert f.events[-1][:2] == (r.iterations, "swap")
+    assert f.npde < short.npde - 0.05
     assert all(sum(s.sensor_type is t for s in f.sensors) <= t.max_count for t in problem.types)
     assert all(problem.checker.free(s.sensor_type.kind, s.params) for s in f.sensors)
     assert close_pairs([s.sensor_type for s in f.sensors], [s.params for s in f.sensors], KeepApart(scenario)) == 0

@@ -780,7 +780,7 @@ class Mission:
         return [(sp, PlacedSensor(sp.type, sp.representative.copy())) for sp in self.cc.population]
 
     def refined(self, evaluator) -> list[PlacedSensor]:
-        """CC's incumbent after the refinement step (`pipeline.refined`: the joint polish and the fill, on the
+        """CC's incumbent after the refinement step (`pipeline.refined`: the swap and the joint polish, on the
         map), so that the closed loop and a known map run one pipeline."""
         o = self.scenario.optimiser
         result = self.cc.result()

@@ -21,6 +21,7 @@ from .placement.dgc import DGCModel, area_per_pixel_cost, run_dgc
 from .placement.glob import run_glob
 from .placement.greedy import run_greedy
 from .placement.polish import polished_result
+from .placement.swap import swapped_result
 from .placement.polygon2d import CoverageLimit, polygon_region, sensor_lower_bound, single_camera_limit
 from .placement.result import PlacedSensor, PlacementResult, score_layout
 from .placement.species import DownwardCamera2D
@@ -154,21 +155,26 @@ def cc_config(scenario: Scenario) -> CCConfig:
 
 def refined(evaluator, result: PlacementResult, o, *, apart=None, fleet=(), seed: int = 0) -> PlacementResult:
     """Beyond the paper, the refinement step after Alg. 1 (`optimiser.refine`, on by default; BUILD_NOTES.md,
-    "Session 10"): CC's incumbent polished by one CMA-ES over all its sensors (`polish.polished_result`: Alg. 1
-    moves one sensor at a time, and where footprints meet two must move together), then, given `fleet` (a 3D
-    fleet's robot types), the robots it leaves unused added and all polished again (`polish.filled_result`).
-    Its first step is Alg. 1's floor γ (where the species stopped shrinking), its patience Alg. 1's, and it
-    spends at most as many densities again as Alg. 1 did (within `max_evaluations`). A result that met the
-    target, or has no incumbent, is returned as it is."""
+    "Session 11"): given `fleet` (a 3D fleet's robot types) and constraint (6), which poses the robots hold is
+    chosen again by local search over candidate poses (`swap.swapped_result`: Alg. 1 keeps the places its species
+    first found); then the layout is polished by one CMA-ES over all its sensors (`polish.polished_result`:
+    Alg. 1 moves one sensor at a time, and where footprints meet two must move together). The polish's first
+    step is Alg. 1's floor γ (where the species stopped shrinking), its patience Alg. 1's; the step spends at
+    most as many densities again as Alg. 1 did (within `max_evaluations`), half of it at most on the swap's
+    candidates. A result that met the target, or has no incumbent, is returned as it is."""
     if not o.refine or not result.sensors or result.stop_reason == "target":
         return result
     left = result.evaluations if o.max_evaluations is None else \
         min(result.evaluations, o.max_evaluations - result.evaluations)  # one budget for Alg. 1 and the step
     if left <= 0:
         return result
-    return polished_result(evaluator, result, max_evaluations=left, fleet=fleet, apart=apart, sigma0=tuple(o.gamma),
-                           patience=o.patience, contribution_factor=None if o.fixed_n else o.contribution_factor,
-                           seed=seed)
+    factor = None if o.fixed_n else o.contribution_factor
+    start = result.evaluations
+    if fleet and factor is not None:
+        result = swapped_result(evaluator, result, fleet, seed=seed, apart=apart, contribution_factor=factor,
+                                max_evaluations=left // 2)
+    return polished_result(evaluator, result, max_evaluations=left - (result.evaluations - start), apart=apart,
+                           sigma0=tuple(o.gamma), patience=o.patience, contribution_factor=factor, seed=seed)
 
 
 def run_algorithm(problem: Problem2D, *, algorithm: str, seed: int, n: int | None = None,

@@ -184,6 +184,17 @@ class NPDEEvaluator:
     def npde_of_densities(self, densities: Sequence[np.ndarray]) -> float:
         return npde(bounded_error(self.region.required, self.combined(densities)), self.region.weights)
 
+    def npde_with_each(self, partial: np.ndarray, densities: np.ndarray, chunk: int = 256) -> np.ndarray:
+        """Eq. (9) of a network (f_c's accumulator `partial`, m) with each row of `densities` (K, m) added in
+        turn: (K,). Rows go `chunk` at a time, so that the temporaries stay a few MB."""
+        w = self.region.weights
+        out = np.empty(len(densities))
+        for a in range(0, len(densities), chunk):
+            combined = self.combination.value(self.combination.add(partial, densities[a:a + chunk]))
+            e = bounded_error(self.region.required, combined)
+            out[a:a + chunk] = e.mean(axis=1) if w is None else e @ w / w.sum()
+        return out
+
     def npde(self, sensors: Sequence[Sensor]) -> float:
         """Eq. (9) for a whole network, every density computed anew (no cache)."""
         return self.npde_of_densities([self.density(s) for s in sensors])

@@ -1,0 +1,134 @@
+"""Beyond the paper: the fleet's robots re-chosen among candidate poses, by local search on eq. (9) itself.
+
+Alg. 1 moves one species at a time by small steps, so it keeps the places its species first found: a robot
+whose footprint half overlaps another's, or a robot it dropped under T_c, stays that way. Which poses the fleet
+should hold is a combinatorial choice (of the facility-location kind), and a local search over candidate poses
+makes it: add a candidate where a type has room, or put a candidate in a robot's place, whichever lowers eq. (9)
+most, until no move does. It sees eq. (9) exactly (f_c, occlusion and all), so what it keeps is a real layout;
+the joint polish (`polish.py`) then refines it continuously. Measured on the suite: BUILD_NOTES.md, "Session 11".
+"""
+from __future__ import annotations
+
+import dataclasses
+import time
+
+import numpy as np
+
+from .bounds import candidate_poses
+from .cost import NPDEEvaluator, Sensor, satisfies_contribution_constraint
+from .result import PlacedSensor, PlacementResult
+
+
+def swapped_layout(evaluator: NPDEEvaluator, layout: list[PlacedSensor], fleet, *, rng: np.random.Generator,
+                   apart=None, per_type: int = 1000, contribution_factor: float | None = 0.25,
+                   max_evaluations: int | None = None) -> tuple[list[PlacedSensor], float | None, int]:
+    """The best layout the 1-swap local search finds over the layout's own poses and `per_type` candidates per
+    type of `fleet` (`bounds.candidate_poses`: aimed at samples as CC's species start, or free), each type's
+    `max_count` kept. A move adds a candidate or replaces one robot by a candidate; the move taken lowers eq. (9)
+    most among those that keep the robots apart (`apart`) and meet constraint (6) (T_c = contribution_factor / n;
+    None: no such rule). It starts from the layout and from no robot (then its first moves are the greedy of max
+    coverage) and keeps the better. With `max_evaluations`, the candidates are fewer so that all densities fit.
+    Returns the layout (the given one, in `canonical_order`, when nothing beats it), its NPDE, and the sensor
+    densities it cost (each pose's once; 0 and NPDE None when there was no room for a candidate)."""
+    types, layout = list(fleet), canonical_order(layout, fleet)
+    if max_evaluations is not None:
+        per_type = min(per_type, (max_evaluations - len(layout)) // max(1, len(types)))
+    if not types or per_type < 1:
+        return layout, None, 0
+    poses = [(s.sensor_type, np.asarray(s.params, float)) for s in layout]
+    poses += candidate_poses(types, evaluator.region, rng, per_type)
+    D = np.array([evaluator.density(Sensor(t.camera, t.X_WC(q))) for t, q in poses])
+    search = _LocalSearch(evaluator, poses, D, apart, contribution_factor)
+    start = list(range(len(layout)))
+    members, f = min([search.run(start), search.run([])], key=lambda r: (r[1], len(r[0])))
+    f_start = evaluator.npde_of_densities(list(D[start]))
+    if f >= f_start:
+        return layout, f_start, len(poses)
+    out = [PlacedSensor(*poses[k]) for k in members]
+    for s, c in zip(out, evaluator.contributions(list(D[members]))):
+        s.contribution = c
+    return out, f, len(poses)
+
+
+def canonical_order(sensors, fleet) -> list[PlacedSensor]:
+    """`sensors` by their type's place in `fleet`, then by parameters: one order whatever CC's species' (a
+    result.json lists robots by name), so that the swap and the polish after it (pycma is not invariant to the
+    order) are functions of the layout."""
+    order = {id(t): i for i, t in enumerate(fleet)}
+    return sorted(sensors, key=lambda s: (order.get(id(s.sensor_type), len(order)),
+                                          tuple(np.asarray(s.params, float))))
+
+
+class _LocalSearch:
+    """The moves of `swapped_layout` over fixed candidates: `poses` (type, params) with densities `D` (K, m)."""
+
+    def __init__(self, evaluator, poses, D, apart, contribution_factor):
+        self.evaluator, self.poses, self.D = evaluator, poses, D
+        self.apart, self.factor = apart, contribution_factor
+        self.type_ids = np.array([id(t) for t, _ in poses])
+        self.max_count = {id(t): t.max_count for t, _ in poses}
+        self._apart_from: dict[int, np.ndarray] = {}
+
+    def apart_from(self, j: int) -> np.ndarray:
+        """(K,) which candidates keep apart from candidate j (never j itself)."""
+        if j not in self._apart_from:
+            tj, qj = self.poses[j]
+            ok = np.ones(len(self.poses), bool) if self.apart is None else \
+                np.array([self.apart(t, q, tj, qj) for t, q in self.poses])
+            ok[j] = False
+            self._apart_from[j] = ok
+        return self._apart_from[j]
+
+    def allowed(self, rest: list[int]) -> np.ndarray:
+        """(K,) candidates that may join `rest`: their type has room and they keep apart from every robot."""
+        ok = np.ones(len(self.poses), bool)
+        for j in rest:
+            ok &= self.apart_from(j)
+        for tid, cap in self.max_count.items():
+            if sum(self.type_ids[j] == tid for j in rest) >= cap:
+                ok &= self.type_ids != tid
+        return ok
+
+    def meets_6(self, members: list[int]) -> bool:
+        if self.factor is None or len(members) < 2:
+            return True
+        c = self.evaluator.contributions(list(self.D[members]))
+        return satisfies_contribution_constraint(c, self.factor / len(members))
+
+    def run(self, members: list[int]) -> tuple[list[int], float]:
+        """Best-improvement moves from `members` until none lowers eq. (9); (members, their NPDE)."""
+        ev, combination = self.evaluator, self.evaluator.combination
+        f = ev.npde_of_densities(list(self.D[members]))
+        while True:
+            best, move = f - 1e-9, None
+            for pos in [None, *range(len(members))]:  # None: add; else replace members[pos]
+                rest = members if pos is None else members[:pos] + members[pos + 1:]
+                g = ev.npde_with_each(combination.partial(self.D[rest]), self.D)
+                g[~self.allowed(rest)] = np.inf
+                for k in np.argsort(g, kind="stable"):
+                    if g[k] >= best:
+                        break
+                    if self.meets_6(rest + [int(k)]):
+                        best, move = g[k], rest + [int(k)]
+                        break
+            if move is None:
+                return members, f
+            members, f = move, float(best)
+
+
+def swapped_result(evaluator: NPDEEvaluator, result: PlacementResult, fleet, *, seed: int = 0,
+                   **kwargs) -> PlacementResult:
+    """`result` (CC's) with its layout re-chosen by `swapped_layout` (`kwargs`); evaluations, history and wall
+    time go on from where CC stopped, and an event (iterations, "swap", sensors, NPDE after it) records it."""
+    t0 = time.perf_counter()
+    layout, npde, spent = swapped_layout(evaluator, result.sensors, fleet, rng=np.random.default_rng([seed, 23]),
+                                         **kwargs)
+    if spent == 0:
+        return result
+    npde = min(npde, result.npde)
+    evaluations = result.evaluations + spent
+    return dataclasses.replace(
+        result, npde=npde, sensors=layout, evaluations=evaluations,
+        history=list(result.history) + [[evaluations, npde]],
+        wall_time_s=result.wall_time_s + time.perf_counter() - t0,
+        events=list(result.events) + [(result.iterations, "swap", len(layout), npde)])
