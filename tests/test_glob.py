@@ -115,3 +115,24 @@ def test_convergence_png_writes_a_non_empty_png_and_returns_the_end_figures(tmp_
     assert ends["cc"]["npde_out_of_sample_median"] == pytest.approx(0.005)
     assert ends["glob"] == {"npde_median": 0.02, "npde_out_of_sample_median": 0.03, "evaluations_median": 2000,
                             "evaluations_min": 2000, "evaluations_max": 2000, "runs": 1}
+
+
+def test_glob_stops_at_the_target_by_ccs_rule_margin_and_validation_samples():
+    from twin.placement.cc import covered_threshold
+    one = PATCHES[:1]  # one patch, which one camera covers
+    ev = NPDEEvaluator(patches_region(one))
+    target = 0.05
+    tol = covered_threshold(target, ev.region.size)
+    assert tol == pytest.approx(target - 2 * math.sqrt(target / 150))  # 150 samples: 0.05 - 0.036
+    stop = StopCriteria(patience=60, target_npde=target)
+    agree = NPDEEvaluator(patches_region(one, seed=1))  # another draw of the same patch
+    r = run_glob(ev, [sensor_type()], seed=0, stop=stop, validation=agree)
+    assert r.stop_reason == "target" and r.npde <= tol and agree.npde([s.as_sensor() for s in r.sensors]) <= tol
+    # validation samples that no layout covers (a patch out of every camera's reach): never "target", and the
+    # validation densities are counted
+    disagree = NPDEEvaluator(patches_region([(12.0, 12.0)]))
+    before = ev.density_evaluations
+    r = run_glob(ev, [sensor_type()], seed=0, stop=stop, validation=disagree)
+    assert r.stop_reason == "no-improvement" and r.npde <= tol
+    spent = ev.density_evaluations - before - 1  # the final scoring (1 density) is not a candidate's
+    assert disagree.density_evaluations > 0 and r.evaluations == spent + disagree.density_evaluations

@@ -183,17 +183,17 @@ def run_algorithm(problem: Problem2D, *, algorithm: str, seed: int, n: int | Non
     s = problem.scenario
     n = n or s.optimiser.n
     stop = stop_criteria(s)
+    validation = None if s.optimiser.target_npde is None or algorithm not in ("cc", "glob") else \
+        resampled_evaluator(s, seed=problem.seed, stream=VALIDATION)  # the target's rule, CC's and Glob's
     if algorithm == "cc":
         cfg = replace(cc_config(s), n_initial=n)
-        validation = None if s.optimiser.target_npde is None else \
-            resampled_evaluator(s, seed=problem.seed, stream=VALIDATION)
         result = make_cc(problem.evaluator, [problem.sensor_type], cfg, populations=s.optimiser.populations,
                          recombine_every=s.optimiser.recombine_every, seed=seed, on_iteration=on_iteration,
                          validation=validation).run()
         return refined(problem.evaluator, result, s.optimiser, seed=seed)
     if algorithm == "glob":
         return run_glob(problem.evaluator, [problem.sensor_type] * n, seed=seed, sigma0=s.optimiser.sigma0,
-                        stop=stop)
+                        stop=stop, validation=validation)
     if algorithm == "dgc":
         return run_dgc(problem.evaluator, problem.sensor_type, n, problem.polygon, seed=seed,
                        model=problem.dgc_model,

@@ -254,7 +254,7 @@ def run_placement3d(problem: Problem3D, *, algorithm: str, seed: int, on_iterati
     if algorithm == "glob":  # the whole fleet at once, fixed n; collision-free and apart, as CC's robots
         fleet = [t for t in problem.types for _ in range(t.max_count)]
         return run_glob(problem.evaluator, fleet, seed=seed, sigma0=s.optimiser.sigma0, stop=stop_criteria(s),
-                        apart=KeepApart(s))
+                        apart=KeepApart(s), validation=validation_evaluator3d(problem))
     raise ValueError(f"3D supports cc and glob, not {algorithm!r}")
 
 

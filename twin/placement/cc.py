@@ -20,6 +20,15 @@ from .result import PlacedSensor, PlacementResult, score_layout
 from .species import SensorType, unit_steps
 
 
+def covered_threshold(target: float | None, m: int) -> float:
+    """The NPDE at or below which a layout counts as meeting the target t on m samples: t - 2 sqrt(t / m), twice
+    the Monte-Carlo error of eq. (9) at t (the errors lie in [0, 1], so their variance is at most t); -1 without
+    a target (no layout is covered)."""
+    if target is None:
+        return -1.0
+    return max(0.0, target - 2.0 * math.sqrt(target / m))
+
+
 @dataclass(frozen=True)
 class StopCriteria:
     """When an optimiser stops: no improvement of the best over `patience` iterations (paper: 50 in 2D, 100 in
@@ -375,10 +384,7 @@ class CooperativeCMA(_Run):
         the Monte-Carlo error of eq. (9) there, 2 sqrt(t / m) (the errors lie in [0, 1], so their variance is at
         most t), so that fresh samples see a covered layout meet the target too. -1 without a target: no layout
         is covered and the paper's order holds (lowest NPDE, ties to fewer sensors)."""
-        target = self.config.stop.target_npde
-        if target is None:
-            return -1.0
-        return max(0.0, target - 2.0 * math.sqrt(target / self.evaluator.region.size))
+        return covered_threshold(self.config.stop.target_npde, self.evaluator.region.size)
 
     def target_met(self) -> bool:
         """The stop at the target, beyond the paper: the incumbent is covered (`tolerance`) and it has one sensor,

@@ -14,7 +14,7 @@ from typing import Sequence
 import cma
 import numpy as np
 
-from .cc import StopCriteria
+from .cc import StopCriteria, covered_threshold
 from .cost import NPDEEvaluator, Sensor
 from .polish import violations
 from .result import PlacedSensor, PlacementResult, score_layout
@@ -24,7 +24,8 @@ from .species import JointParams, SensorType, unit_steps
 def run_glob(evaluator: NPDEEvaluator, sensor_types: Sequence[SensorType], *, seed: int,
              sigma0: tuple[float, float] = (1.0, 45.0),
              stop: StopCriteria = StopCriteria(), popsize: int | None = None,
-             initial_params: Sequence[np.ndarray] | None = None, apart=None) -> PlacementResult:
+             initial_params: Sequence[np.ndarray] | None = None, apart=None,
+             validation: NPDEEvaluator | None = None) -> PlacementResult:
     """Minimise eq. (9) over the concatenated parameters of `sensor_types` (one entry per sensor).
 
     Sensors start where CC's species would (each type's `sample_initial`, drawn again up to 20 times while it
@@ -38,6 +39,9 @@ def run_glob(evaluator: NPDEEvaluator, sensor_types: Sequence[SensorType], *, se
     with `polish.violations` (sensors whose type's `feasible` fails, pairs too close) is given 1 + 0.1 x their
     count, as the polish does, without computing its densities, and is never taken as the best. If no
     candidate was feasible the result has no sensors, NPDE inf and a stop reason that says so.
+
+    The target stops it by CC's rule (`cc.covered_threshold`): the best is at or below t - 2 sqrt(t / m) on its
+    own samples and, given `validation` (another draw of the region), on those too (its densities counted).
     """
     t0 = time.perf_counter()
     rng = np.random.default_rng(seed)
@@ -74,8 +78,21 @@ def run_glob(evaluator: NPDEEvaluator, sensor_types: Sequence[SensorType], *, se
         evaluations += n
         return evaluator.npde([Sensor(t.camera, t.X_WC(p)) for t, p in zip(types, params)]), True
 
+    tolerance = covered_threshold(stop.target_npde, evaluator.region.size)
+
+    def covered(u) -> bool:
+        """CC's rule for the target: covered on the samples and on the validation draw."""
+        nonlocal evaluations
+        if best_f > tolerance:
+            return False
+        if validation is None:
+            return True
+        evaluations += n
+        return validation.npde([Sensor(t.camera, t.X_WC(p)) for t, p in zip(types, decode(u))]) <= tolerance
+
     start_f, start_ok = f(x0)
     best_f, best_u = (start_f, x0) if start_ok else (math.inf, None)
+    met = start_ok and covered(x0)
     iteration, since_best, reason = 0, 0, ""
     history = [[evaluations, min(best_f, 1.0)]]
     while True:
@@ -90,8 +107,10 @@ def run_glob(evaluator: NPDEEvaluator, sensor_types: Sequence[SensorType], *, se
             k = min(feasible, key=lambda j: fitness[j])
             if fitness[k] < best_f:
                 best_f, best_u, since_best = fitness[k], np.array(candidates[k]), 0
+                met = covered(best_u)
         history.append([evaluations, min(best_f, 1.0)])
-        reason = stop.reason(since_best=since_best, evaluations=evaluations, best=best_f, iteration=iteration)
+        reason = stop.reason(since_best=since_best, evaluations=evaluations, best=best_f, iteration=iteration,
+                             target_met=met)
         if reason:
             break
     sensors = []
