@@ -19,9 +19,8 @@ from twin.executor import LocalExecutor  # noqa: E402
 from twin.suite import experiment_suite  # noqa: E402
 
 CONFIGS = {
-    "plain": "refine: false, populations: 1, recombine_every: 0",  # Alg. 1 alone (this project's bookkeeping)
-    "refine": "refine: true, populations: 1, recombine_every: 0",  # the default: the refinement step after it
-    "islands": "refine: false, populations: 2, recombine_every: 100",  # two copies of Alg. 1, recombined
+    "plain": "refine: false",  # Alg. 1 alone (this project's bookkeeping)
+    "refine": "refine: true",  # the default: the refinement step after it (the swap, then the polish)
 }
 
 

@@ -115,9 +115,9 @@ def bench_mission(seed: int = 0) -> None:
           + f", other {other:.1f} s")
 
 
-def bench_recombination(seed: int = 0, per_type: int = 300) -> None:
-    """One recombination's programme on the building (placement/recombine.py): its candidates' densities and
-    HiGHS, which stops at 30 s with its best solution. Aimed candidates only (no islands' pool)."""
+def bench_bound(seed: int = 0, per_type: int = 300) -> None:
+    """The fleet's no-overlap programme on the building (placement/bounds.py, as `fleet_bound` and the suite
+    run it): its candidates' densities and HiGHS, which stops at 30 s with its best solution."""
     import numpy as np
     from twin.pipeline3d import KeepApart, build_problem3d
     from twin.placement.bounds import CandidateProgramme
@@ -129,7 +129,7 @@ def bench_recombination(seed: int = 0, per_type: int = 300) -> None:
     t1 = time.perf_counter()
     out = programme.solve(time_limit=30.0)
     t2 = time.perf_counter()
-    print(f"one recombination programme, building, {len(programme.poses)} candidates, {len(programme.groups)} "
+    print(f"one no-overlap programme, building, {len(programme.poses)} candidates, {len(programme.groups)} "
           f"keep-apart groups: candidates {t1 - t0:.1f} s + HiGHS {t2 - t1:.1f} s "
           f"({'optimal' if out['optimal'] else 'stopped'}), bound over these candidates {out['bound']:.4f}")
 
@@ -143,7 +143,7 @@ def main() -> None:
     if not args.quick:
         bench_museum_run()
         bench_mission()
-        bench_recombination()
+        bench_bound()
         bench_table1_runs()
 
 

@@ -116,27 +116,6 @@ def test_keep_apart_groups_hold_robots_too_close_to_stand_together_and_nothing_e
         assert not rule.kinds_apart(poses[a][0].kind, poses[a][1], poses[b][0].kind, poses[b][1])
 
 
-def test_the_assignment_programme_counts_overlaps_once_where_the_no_overlap_bound_adds_them():
-    from twin.placement.bounds import assignment_programme
-    # two samples; two candidates give each half, a third gives the first 0.9 and the second nothing
-    gains = np.array([[0.5, 0.5], [0.5, 0.5], [0.9, 0.0]])
-    additive = no_overlap_bound(gains, [0, 0, 0], [2])
-    assert np.flatnonzero(additive["x"] > 0.5).tolist() == [0, 1] and additive["value"] == pytest.approx(0.0)
-    exact = assignment_programme(gains, [0, 0, 0], [2])
-    chosen = np.flatnonzero(exact["x"] > 0.5).tolist()
-    assert chosen in ([0, 2], [1, 2]) and exact["covered"] == pytest.approx((0.9 + 0.5) / 2) and exact["optimal"]
-    # the value is eq. (9)'s covered share under eq. (8): the max over the chosen, per sample
-    assert exact["covered"] == pytest.approx(gains[chosen].max(axis=0).mean())
-    # keep-apart groups and per-type counts hold
-    apart = assignment_programme(gains, [0, 0, 0], [2], groups=[np.array([0, 2]), np.array([1, 2])])
-    assert np.flatnonzero(apart["x"] > 0.5).tolist() == [0, 1] and apart["covered"] == pytest.approx(0.5)
-    typed = assignment_programme(gains, [0, 0, 1], [1, 0])
-    assert np.flatnonzero(typed["x"] > 0.5).size == 1 and typed["covered"] == pytest.approx(0.5)
-    # weights: the first sample counts three times
-    heavy = assignment_programme(gains, [0, 0, 0], [1], weights=np.array([3.0, 1.0]))
-    assert np.flatnonzero(heavy["x"] > 0.5).tolist() == [2] and heavy["covered"] == pytest.approx(0.9 * 3 / 4)
-
-
 def _off_normal_deg(spread_deg: float, n: int = 400):
     """Aimed candidates of a ground Kinect (its minimum range cut to 0.1 m, so that no stand-off is clipped) at a
     sample on the wall x = 0 (normal +x, 0.5 Mpx/m², reach 0.75 m): the aimed poses' angles off the normal (deg),

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from twin.placement.camera import Camera
-from twin.placement.cc import CCConfig, CooperativeCMA, IslandCC, StopCriteria, make_cc
+from twin.placement.cc import CCConfig, CooperativeCMA, StopCriteria
 from twin.placement.cost import NPDEEvaluator, Region
 from twin.placement.result import PlacedSensor, score_layout
 from twin.placement.species import DownwardCamera2D
@@ -186,129 +186,6 @@ def test_a_candidate_too_close_is_pushed_away_not_dropped():
 
 def _without_wall_time(result):
     return json.dumps({k: v for k, v in result.to_json().items() if k != "wall_time_s"})
-
-
-def test_islands_island_zero_is_alg1_itself_and_the_result_is_the_best_island():
-    ev = NPDEEvaluator(patches_region(PATCHES + [(2.0, 2.0)]))
-    cfg = CCConfig(stop=StopCriteria(patience=30))
-    alone = CooperativeCMA(ev, [sensor_type()], cfg, seed=3).run()
-    islands = IslandCC(ev, [sensor_type()], cfg, populations=3, seed=3)
-    result = islands.run()
-    # island 0 runs exactly the single run of the same seed, step for step, and stops where it stops
-    assert _without_wall_time(islands.islands[0].result()) == _without_wall_time(alone)
-    assert len({c.seed for c in islands.islands}) == 3
-    # every island stopped on its own rule, and the whole is the best of them
-    assert all(c.stop_reason == "no-improvement" for c in islands.islands)
-    assert result.npde == min(c.best_npde for c in islands.islands) <= alone.npde
-    assert result.evaluations == sum(c.evaluations for c in islands.islands)
-    assert result.iterations == max(c.iteration for c in islands.islands)
-    assert isinstance(make_cc(ev, [sensor_type()], cfg, populations=1), CooperativeCMA)
-
-
-def test_islands_share_one_evaluation_budget_and_stop_at_the_target():
-    ev = NPDEEvaluator(patches_region(PATCHES))
-    r = IslandCC(ev, [sensor_type()], CCConfig(stop=StopCriteria(max_evaluations=900)), populations=2,
-                 seed=0).run()
-    assert r.stop_reason == "budget" and 900 <= r.evaluations < 900 + 2 * 8 * 5
-    r = IslandCC(ev, [sensor_type()], CCConfig(stop=StopCriteria(target_npde=0.5)), populations=2, seed=0).run()
-    assert r.stop_reason == "target" and r.npde <= 0.5
-
-
-def test_islands_route_removals_and_forget_the_leaders_incumbent():
-    ev = NPDEEvaluator(patches_region(PATCHES))
-    cc = IslandCC(ev, [sensor_type()], CCConfig(stop=StopCriteria(patience=1000)), populations=2, seed=1)
-    cc.begin()
-    for _ in range(60):
-        cc.step()
-    other = next(c for c in cc.islands if c is not cc.leader)
-    sp = other.population[0]
-    n_leader, n_other = len(cc.leader.population), len(other.population)
-    cc.remove_species(sp)  # a species of the trailing island goes from that island only
-    assert sp not in other.population and len(other.population) == n_other - 1
-    assert len(cc.leader.population) == n_leader
-    leader, best = cc.leader, cc.best_npde
-    cc.forget_incumbent()  # the fleet went to the leader's layout and it cannot be had
-    assert leader.best_layout == [] and cc.leader is not leader and cc.best_npde >= best
-
-
-def test_the_contribution_constraint_drops_a_sensor_that_adds_nothing():
-    from twin.placement.recombine import satisfy_contribution_constraint
-    ev = NPDEEvaluator(patches_region(PATCHES))
-    t = sensor_type()
-    over = [PlacedSensor(t, np.array([cx, cy, 1.5, 0.0])) for cx, cy in PATCHES]
-    twin_of_first = PlacedSensor(t, np.array([0.05, 0.0, 1.5, 0.0]))  # sees what the first one sees
-    kept = satisfy_contribution_constraint(ev, over + [twin_of_first])
-    assert len(kept) == 3 and score_layout(ev, kept) < 0.005
-    assert all(s.contribution >= 0.25 / 3 for s in kept)
-
-
-def test_recombination_joins_the_good_poses_of_two_runs_and_keeps_them_apart():
-    from twin.placement.recombine import recombined_layout
-    ev = NPDEEvaluator(patches_region(PATCHES))
-    t = sensor_type(max_count=3)
-    good = [np.array([cx, cy, 1.5, 0.0]) for cx, cy in PATCHES]
-    bad = [np.array([2.0, 2.0, 0.5, 0.0]), np.array([4.0, 2.0, 0.5, 0.0])]
-    # one run found patches 0 and 1, the other patch 2; both hold a pose that sees nothing
-    pool = [(t, good[0]), (t, good[1]), (t, bad[0]), (t, good[2]), (t, bad[1]), (t, good[0] + [0.3, 0, 0, 0])]
-    layout, spent = recombined_layout(ev, [t], pool, rng=np.random.default_rng(0), per_type=20,
-                                      apart=KeepXYApart())
-    assert spent == len(pool) + 20
-    assert len(layout) == 3 and score_layout(ev, layout) < 0.005
-    qs = [s.params for s in layout]
-    assert all(KeepXYApart()(None, a, None, b) for i, a in enumerate(qs) for b in qs[i + 1:])
-
-
-def test_the_recombination_has_no_wall_clock_stop_that_load_could_reach(monkeypatch):
-    # a programme stopped by the clock returns whatever HiGHS had then, which depends on the machine's load,
-    # and a seeded run would not repeat: it is solved to the gap, with a long limit as a safety net only
-    import twin.placement.bounds as bounds
-    from twin.placement.recombine import recombined_layout
-    seen = []
-
-    def milp(*args, **kwargs):
-        seen.append(kwargs["options"])
-        return real(*args, **kwargs)
-    real = bounds.milp
-    monkeypatch.setattr(bounds, "milp", milp)
-    ev = NPDEEvaluator(patches_region(PATCHES))
-    t = sensor_type(max_count=3)
-    runs = [recombined_layout(ev, [t], [], rng=np.random.default_rng(0), per_type=60) for _ in range(2)]
-    assert [o["time_limit"] for o in seen] == [600.0, 600.0] and all(o["mip_rel_gap"] == 1e-3 for o in seen)
-    assert [list(s.params) for s in runs[0][0]] == [list(s.params) for s in runs[1][0]]
-
-
-def test_islands_recombine_by_replacing_the_worst_island_only_with_a_better_fleet():
-    ev = NPDEEvaluator(patches_region(PATCHES + [(2.0, 2.0)]))
-    cc = IslandCC(ev, [sensor_type()], CCConfig(stop=StopCriteria(patience=1000)), populations=2, seed=0)
-    cc.begin()
-    for _ in range(25):
-        cc.step()
-    worst = max(cc.islands, key=lambda c: c.incumbent_key)
-    kept = next(c for c in cc.islands if c is not worst)
-    before, spent, best_island = worst.best_npde, cc.evaluations, kept.best_npde
-    assert before > 0.4  # 25 iterations in, both islands still miss a patch or two
-    assert cc.recombine()
-    # the replaced island's evaluations still count, beside the programme's 300 candidates and the new island's
-    fresh = next(c for c in cc.islands if c is not kept)
-    assert cc.evaluations >= spent + 300 + fresh.evaluations
-    assert worst not in cc.islands and kept in cc.islands
-    it, what, n, f = cc.events[-1]
-    assert (it, what) == (25, "recombine") and f <= best_island - 0.25  # it sees a patch more than either island
-    cc.step()  # the new island leads, and its events count from the run's start, not from its own
-    assert cc.leader is not kept and cc.events[-1][:2] == (26, "best")
-    for _ in range(200):
-        cc.step()
-    assert max(c.best_npde for c in cc.islands) == 0.0
-    islands = list(cc.islands)
-    assert not cc.recombine() and cc.islands == islands  # nothing beats a covered region: no island replaced
-
-
-def test_periodic_recombination_runs_to_the_stop_rule():
-    ev = NPDEEvaluator(patches_region(PATCHES + [(2.0, 2.0)]))
-    r = IslandCC(ev, [sensor_type()], CCConfig(stop=StopCriteria(patience=40)), populations=2, seed=0,
-                 recombine_every=20).run()
-    assert r.npde < 0.01 and r.stop_reason == "no-improvement"
-    assert [e[0] for e in r.to_json()["events"] if e[1] == "recombine"][0] == 20
 
 
 # --- the joint polish (placement.polish) -----------------------------------------------------------------------

@@ -93,22 +93,6 @@ def test_the_closed_loops_last_move_is_to_the_refined_incumbent():
     assert all(s.sensor_type.feasible(s.params) for s in goals)
 
 
-def test_closed_loop_with_two_islands_recombines_on_the_map(tmp_path):
-    """The building's optimiser (two islands, recombination) in the loop, on the museum at a reduced budget: the
-    recombination runs on the map's region, the fleet reaches the target, nobody collides."""
-    out = tmp_path / "isl"
-    text = ("{region: {samples: 400}, mission: {max_rounds: 4, cc_iterations: 10}, "
-            "optimiser: {populations: 2, recombine_every: 10}}")
-    assert main(["run", MUSEUM, "--out", str(out), "--seed", "2", "--quiet", "--scenario-text", text]) == 0
-    rec = json.loads((out / "result.json").read_text())
-    assert rec["complete"] and rec["collisions"] == {"robot_environment": 0, "robot_robot": 0}
-    # on the true geometry: the region's own samples (npde) and 5x as many fresh ones
-    assert rec["samples_out_of_sample"] == 5 * 400 and 0.0 <= rec["npde_out_of_sample"] <= 1.0
-    recombinations = [e for e in rec["cc_events"] if e[1] == "recombine"]
-    assert recombinations and all(0 <= e[3] < 0.05 for e in recombinations)
-    assert rec["stop_reason"] == "target" and rec["npde"] < 0.05, rec["rounds"]
-
-
 @pytest.mark.slow
 def test_car_door_robots_crowding_the_door_all_get_there_without_collisions(tmp_path):
     """Four ground robots in front of a 1 m door, behind cartons the Kinects cannot see beside them: every robot

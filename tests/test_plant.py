@@ -213,7 +213,6 @@ BAD_3D = {
                          "optimiser.polish_reseat: unknown key"),
     "initial step not positive": (lambda d: d["optimiser"].update(sigma0=[-1.0, 45.0]),
                                   "optimiser.sigma0: must be [metres, degrees], both > 0"),
-    "no population": (lambda d: d["optimiser"].update(populations=0), "optimiser.populations: must be >= 1"),
 }
 
 
@@ -319,10 +318,10 @@ def test_robot_bodies_everyone_uses_are_the_models_collision_shapes(museum):
 
 def test_the_building_polish_improves_cc_and_keeps_robots_free_and_apart():
     from twin.pipeline3d import KeepApart
-    # the building as committed (refinement on), at a reduced budget: one island, 400 samples, patience 15,
+    # the building as committed (refinement on), at a reduced budget: 400 samples, patience 15,
     # then the swap and the polish in what is left of 12,000 evaluations
     scenario = load_scenario(ROOT / "scenarios/building.yaml", override_text=(
-        "{region: {samples: 400}, optimiser: {populations: 1, recombine_every: 0, max_evaluations: 12000, "
+        "{region: {samples: 400}, optimiser: {max_evaluations: 12000, "
         "patience: 15}}"))
     problem = build_problem3d(scenario, seed=0)
     r = run_placement3d(problem, algorithm="cc", seed=0)

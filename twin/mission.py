@@ -39,7 +39,7 @@ from .perception.quality import map_quality
 from .pipeline import VALIDATION, cc_config, combination_of, npde_on, refined
 from .pipeline3d import KeepApart, Problem3D, out_of_sample_npde3d, robot_start
 from .placement.camera import pixel_density
-from .placement.cc import CooperativeCMA, IslandCC, StopCriteria, make_cc
+from .placement.cc import CooperativeCMA, StopCriteria
 from .placement.cost import NPDEEvaluator, Region, uniform_required_density
 from .placement.region3d import RegionError, in_box, sample_seen_surface, sample_surfaces_in_box
 from .placement.result import PlacedSensor, score_layout
@@ -230,7 +230,7 @@ class Mission:
         self._world = None
         self._worlds: dict = {}
         self._mp: MapProblem | None = None
-        self.cc: CooperativeCMA | IslandCC | None = None
+        self.cc: CooperativeCMA | None = None
         self.types = self._map_types()
         # goals far enough apart for one robot to be planned with the other standing there (the planning world
         # has standing robots' exact shapes; 1 cm to spare)
@@ -763,10 +763,9 @@ class Mission:
             o = self.scenario.optimiser
             cfg = dataclasses.replace(cc_config(self.scenario), stop=StopCriteria(
                 patience=o.patience, target_npde=o.target_npde, max_evaluations=o.max_evaluations))
-            self.cc = make_cc(mp.evaluator, self.types, cfg, populations=o.populations,
-                              recombine_every=o.recombine_every, seed=int(
-                np.random.default_rng([self.seed, 6]).integers(2 ** 31)), apart=self._apart_rule,
-                              validation=mp.validation)
+            self.cc = CooperativeCMA(mp.evaluator, self.types, cfg, apart=self._apart_rule,
+                                     seed=int(np.random.default_rng([self.seed, 6]).integers(2 ** 31)),
+                                     validation=mp.validation)
             self.cc.begin()
             self._cc_revision = mp.revision
         elif self._cc_revision != mp.revision:
@@ -937,7 +936,7 @@ class Mission:
                 if sp is not None and sp in self.cc.population:
                     self.cc.remove_species(sp)  # its pose is infeasible now; CC may add another species
                 lost_incumbent |= not species  # it was the incumbent's pose: that layout cannot be had
-            if lost_incumbent:  # once: with islands, each call forgets the then-leading island's incumbent
+            if lost_incumbent:
                 self.cc.forget_incumbent()
             self.layout = self._layout_after_move(goals, unreachable)
             self._handle_failures()
@@ -993,7 +992,7 @@ class Mission:
             "failed_robots": [r.name for r in self.robots if not r.alive],
             "map_stats": self.map.stats(), "map_quality": quality, "timings_s": self.timings.to_json(),
             "events": self.events,
-            # CC's own structural events, [iteration, add | remove | trial | best | recombine, sensors, NPDE]
+            # CC's own structural events, [iteration, add | remove | trial | best, sensors, NPDE]
             "cc_events": [[int(i), what, int(n), float(f)] for i, what, n, f in self.cc.events] if self.cc else [],
             "scenario": self.scenario.name, "visibility": "embree (map)",
             "samples": self.scenario.region.samples,

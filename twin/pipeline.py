@@ -15,7 +15,7 @@ import numpy as np
 import shapely
 
 from .placement.camera import Camera
-from .placement.cc import CCConfig, StopCriteria, make_cc
+from .placement.cc import CCConfig, CooperativeCMA, StopCriteria
 from .placement.cost import Combination, NPDEEvaluator, Region
 from .placement.dgc import DGCModel, area_per_pixel_cost, run_dgc
 from .placement.glob import run_glob
@@ -187,9 +187,8 @@ def run_algorithm(problem: Problem2D, *, algorithm: str, seed: int, n: int | Non
         resampled_evaluator(s, seed=problem.seed, stream=VALIDATION)  # the target's rule, CC's and Glob's
     if algorithm == "cc":
         cfg = replace(cc_config(s), n_initial=n)
-        result = make_cc(problem.evaluator, [problem.sensor_type], cfg, populations=s.optimiser.populations,
-                         recombine_every=s.optimiser.recombine_every, seed=seed, on_iteration=on_iteration,
-                         validation=validation).run()
+        result = CooperativeCMA(problem.evaluator, [problem.sensor_type], cfg, seed=seed, on_iteration=on_iteration,
+                                validation=validation).run()
         return refined(problem.evaluator, result, s.optimiser, seed=seed)
     if algorithm == "glob":
         return run_glob(problem.evaluator, [problem.sensor_type] * n, seed=seed, sigma0=s.optimiser.sigma0,

@@ -17,7 +17,7 @@ from scipy.optimize import linear_sum_assignment
 from .pipeline import (IN_SAMPLE, OUT_OF_SAMPLE, OUT_OF_SAMPLE_FACTOR, VALIDATION, OutOfSample, cc_config, combination_of,
                        layout_entries, npde_on, params_from_entry, refined, stop_criteria, write_json)
 from .placement.camera import Camera, as_matrix
-from .placement.cc import CooperativeCMA, make_cc
+from .placement.cc import CooperativeCMA
 from .placement.cost import NPDEEvaluator, Region
 from .placement.glob import run_glob
 from .placement.region3d import RegionError, region3d
@@ -247,9 +247,8 @@ def run_placement3d(problem: Problem3D, *, algorithm: str, seed: int, on_iterati
     if algorithm == "cc":
         o = s.optimiser
         apart = KeepApart(s)
-        result = make_cc(problem.evaluator, problem.types, cc_config(s), populations=o.populations,
-                         recombine_every=o.recombine_every, seed=seed, on_iteration=on_iteration,
-                         apart=apart, validation=validation_evaluator3d(problem)).run()
+        result = CooperativeCMA(problem.evaluator, problem.types, cc_config(s), seed=seed, on_iteration=on_iteration,
+                                apart=apart, validation=validation_evaluator3d(problem)).run()
         return refined(problem.evaluator, result, o, apart=apart, fleet=problem.types, seed=seed)
     if algorithm == "glob":  # the whole fleet at once, fixed n; collision-free and apart, as CC's robots
         fleet = [t for t in problem.types for _ in range(t.max_count)]

@@ -68,10 +68,8 @@ class OptimiserSpec:
     stagnation_window: float = 5.0  # I = window x n iterations
     contribution_factor: float = 0.25  # T_c = factor / n
     species_init: str = "random"  # new species: "random" (paper) or "aimed" at the worst-covered samples
-    populations: int = 1  # cc: independent runs of Alg. 1 stepped together, the best one wins (1 = paper)
-    recombine_every: int = 0  # cc: every this many iterations the best fleet of all runs' poses restarts the worst
-    # beyond the paper: after Alg. 1, its incumbent refined (`pipeline.refined`: the joint polish, then on a 3D
-    # fleet the fill), within as many densities again as Alg. 1 spent; skipped when CC stopped at the target
+    # beyond the paper: after Alg. 1, its incumbent refined (`pipeline.refined`: on a 3D fleet the swap, then the
+    # joint polish), within as many densities again as Alg. 1 spent; skipped when CC stopped at the target
     refine: bool = True
     patience: int = 50  # stop when the best has not improved over this many iterations
     max_evaluations: int | None = None  # stop after this many candidate evaluations
@@ -159,8 +157,6 @@ def optimiser_checks(o: OptimiserSpec, need) -> None:
     need(o.floor in ("std", "variance"), "optimiser.floor", f"must be 'std' or 'variance', got {o.floor!r}")
     need(o.species_init in ("random", "aimed"), "optimiser.species_init", "must be 'random' or 'aimed'")
     need(o.offspring >= 1, "optimiser.offspring", "must be >= 1")
-    need(o.populations >= 1, "optimiser.populations", "must be >= 1")
-    need(o.recombine_every >= 0, "optimiser.recombine_every", "must be >= 0 (0 = never)")
     need(0 <= o.contribution_factor <= 1, "optimiser.contribution_factor",
          f"must lie in [0, 1] (T_c = factor / n), got {o.contribution_factor}")
     need(o.patience >= 1, "optimiser.patience", "must be >= 1")

@@ -151,36 +151,3 @@ def no_overlap_bound(scores, type_of: np.ndarray, counts: np.ndarray, weights: n
     x = res.x[:K] if res.x is not None else np.zeros(K)
     value = 1.0 + res.fun if res.x is not None else 1.0
     return {"bound": float(max(0.0, 1.0 + lower)), "value": float(max(0.0, value)), "x": x, "optimal": optimal}
-
-
-def assignment_programme(gains, type_of: np.ndarray, counts: np.ndarray, weights: np.ndarray | None = None, *,
-                         groups=(), time_limit: float = 600.0) -> dict:
-    """Eq. (8) exactly, over candidates: which of K candidates (within the fleet's counts and keep-apart groups)
-    maximise Σ_i w_i max_k g_ki x_k, with `gains` (K, m) (dense or sparse) what candidate k alone adds to sample
-    i's score. A sample takes its best chosen candidate (y_ki, one per nonzero gain, the assignment of
-    facility location), so overlapping footprints count once, where `no_overlap_bound` adds them:
-
-        max Σ_ki w_i g_ki y_ki   s.t.  Σ_k y_ki <= 1,  y_ki <= x_k,  fleet rows (`fleet_rows`),  x binary.
-
-    With a fixed part of the network scoring b_i, g_ki = max(0, a_ki - b_i) makes the objective its eq. (9)
-    exactly under f_c = max (the gains of a p-norm are not additive; it is then a model). HiGHS to a 0.1 % gap;
-    `time_limit` s is only a safety net. Returns `x` (K,), `covered` (the share of the weights the gains cover;
-    not an NPDE, unlike `no_overlap_bound`'s `value`) and `optimal`."""
-    C = sp.coo_matrix(gains)
-    K, m = C.shape
-    keep = C.data > 0
-    row, col, g = C.row[keep], C.col[keep], C.data[keep]
-    Y = len(g)
-    w = np.ones(m) if weights is None else np.asarray(weights, float)
-    w = w / w.sum()
-    # variables [x (K), y (Y)]: Σ_k y_ki <= 1 per sample, y_ki - x_k <= 0, then the fleet's rows
-    one = sp.hstack([sp.csr_matrix((m, K)), sp.csr_matrix((np.ones(Y), (col, np.arange(Y))), shape=(m, Y))])
-    link = sp.hstack([sp.csr_matrix((-np.ones(Y), (np.arange(Y), row)), shape=(Y, K)), sp.identity(Y)])
-    fleet, fleet_limits = fleet_rows(type_of, counts, groups, K, Y)
-    res = milp(np.concatenate([np.zeros(K), -w[col] * g]),
-               constraints=LinearConstraint(sp.vstack([one, link, fleet]).tocsc(), -np.inf,
-                                            np.concatenate([np.ones(m), np.zeros(Y), fleet_limits])),
-               integrality=np.concatenate([np.ones(K), np.zeros(Y)]), bounds=Bounds(0.0, 1.0),
-               options={"time_limit": time_limit, "mip_rel_gap": 1e-3})
-    x = res.x[:K] if res.x is not None else np.zeros(K)
-    return {"x": x, "covered": float(-res.fun) if res.x is not None else 0.0, "optimal": res.status == 0}

@@ -6,7 +6,6 @@ cached (`CachedNetwork`), so one candidate costs one sensor's density.
 """
 from __future__ import annotations
 
-import dataclasses
 import math
 import time
 from dataclasses import dataclass
@@ -93,25 +92,7 @@ class Species:
         return self.type.from_unit(self.es.x)
 
 
-class _Run:
-    """`run` and `result`, shared by Alg. 1 and its islands (both have begin, step and the fields used here)."""
-
-    def run(self) -> PlacementResult:
-        """Until a stop rule fires (Alg. 1 line 3)."""
-        self.begin()
-        stopped = False
-        while not stopped:
-            stopped = self.step()
-        return self.result()
-
-    def result(self) -> PlacementResult:
-        return PlacementResult(algorithm="cc", npde=self.best_npde, sensors=self.best_layout,
-                               evaluations=self.evaluations, iterations=self.iteration,
-                               wall_time_s=time.perf_counter() - self._t0, seed=self.seed, history=self.history,
-                               stop_reason=self.stop_reason, events=self.events)
-
-
-class CooperativeCMA(_Run):
+class CooperativeCMA:
     """Alg. 1. `sensor_types` may be heterogeneous; each type's `max_count` caps how many species it has."""
 
     def __init__(self, evaluator: NPDEEvaluator, sensor_types: Sequence[SensorType], config: CCConfig = CCConfig(),
@@ -374,11 +355,6 @@ class CooperativeCMA(_Run):
         self.events.append((self.iteration, "remove", len(self.population), self.network_npde()))
 
     @property
-    def incumbent_key(self) -> tuple[float, int, float]:
-        """The incumbent's place in the order of layouts (`_key_of`); (inf, inf, inf) without one."""
-        return self._best_key
-
-    @property
     def tolerance(self) -> float:
         """The NPDE that counts as covered: the target (`stop.target_npde`, Alg. 1 line 3; 3D: 1 %) less twice
         the Monte-Carlo error of eq. (9) there, 2 sqrt(t / m) (the errors lie in [0, 1], so their variance is at
@@ -439,171 +415,16 @@ class CooperativeCMA(_Run):
     def _snapshot(self, contrib: dict[int, float]) -> list[PlacedSensor]:
         return [PlacedSensor(sp.type, sp.representative.copy(), contrib[sp.key]) for sp in self.population]
 
+    def run(self) -> PlacementResult:
+        """Until a stop rule fires (Alg. 1 line 3)."""
+        self.begin()
+        stopped = False
+        while not stopped:
+            stopped = self.step()
+        return self.result()
 
-class IslandCC(_Run):
-    """Beyond the paper: `populations` independent runs of Alg. 1 (islands) over the same evaluator, stepped
-    together; the result is the best island's incumbent. One run of Alg. 1 can settle in a local optimum (on the
-    building, 25 known-map runs end anywhere in 0.12-0.28); the best of K such runs rarely does. In the closed
-    loop the fleet goes to the leading island's representatives, so the map is refined where the best layout
-    stands.
-
-    The interface is CooperativeCMA's (`begin`, `step`, `run`, `population`, `best_layout`, ...), so the closed
-    loop and the known-map pipeline take either. Island 0 uses `seed` itself, so one island is exactly Alg. 1.
-    Each island stops on its own rules (patience, target); a stopped island keeps its incumbent. The whole stops
-    when every island has stopped, one reached the target, or the islands together spent `max_evaluations`.
-    """
-
-    def __init__(self, evaluator: NPDEEvaluator, sensor_types: Sequence[SensorType], config: CCConfig = CCConfig(),
-                 *, populations: int = 2, seed: int = 0,
-                 on_iteration: Callable[["IslandCC"], None] | None = None, apart=None,
-                 recombine_every: int = 0, recombinations_at_stop: int = 1, validation=None):
-        if populations < 1:
-            raise ValueError("populations must be at least 1")
-        self._own = dataclasses.replace(config, stop=dataclasses.replace(config.stop, max_evaluations=None))
-        seeds = [seed] + [int(np.random.default_rng([seed, k]).integers(2 ** 31)) for k in range(1, populations)]
-        self.types, self.apart = list(sensor_types), apart
-        self.islands = [CooperativeCMA(evaluator, sensor_types, self._own, seed=s, apart=apart, validation=validation)
-                        for s in seeds]
-        self.config, self.seed, self.on_iteration = config, seed, on_iteration
-        self.iteration, self.history, self.stop_reason = 0, [], ""
-        self._stopped = [False] * populations
-        self._born = [0] * populations  # the iteration each island started at (its own count starts at 0)
-        # Recombination (`placement.recombine`): every `recombine_every` iterations (0 = never), and up to
-        # `recombinations_at_stop` times when every island has stopped, the worst island is replaced by a fresh
-        # run of Alg. 1 started from the best fleet of all islands' poses, if that fleet is better than it.
-        self.recombine_every, self._at_stop_left = recombine_every, recombinations_at_stop if recombine_every else 0
-        self._archive: list[tuple[SensorType, np.ndarray]] = []  # poses of incumbents since replaced
-        self._spent = 0  # density evaluations of the recombinations and of replaced islands
-        self._events: list[tuple[int, str, int, float]] = []
-        self._rng = np.random.default_rng([seed, 7])
-
-    @property
-    def leader(self) -> CooperativeCMA:
-        """The island with the best incumbent (ties: the lower index)."""
-        return min(self.islands, key=lambda c: c.incumbent_key)
-
-    @property
-    def population(self):
-        return self.leader.population
-
-    @property
-    def best_layout(self):
-        return self.leader.best_layout
-
-    @property
-    def best_npde(self) -> float:
-        return self.leader.best_npde
-
-    @property
-    def evaluations(self) -> int:
-        return sum(c.evaluations for c in self.islands) + self._spent
-
-    @property
-    def events(self):
-        """The leader's events, and every recombination as (iteration, "recombine", sensors, its NPDE); all
-        iterations counted from this run's start."""
-        born = self._born[self.islands.index(self.leader)]
-        own = [(i + born, what, n, f) for i, what, n, f in self.leader.events]
-        return sorted(own + self._events, key=lambda e: e[0])
-
-    @property
-    def evaluator(self):
-        return self.islands[0].evaluator
-
-    @property
-    def tolerance(self) -> float:
-        return self.islands[0].tolerance
-
-    def network_npde(self) -> float:
-        return self.leader.network_npde()
-
-    def contributions(self) -> dict[int, float]:
-        return self.leader.contributions()
-
-    def begin(self) -> None:
-        self._t0 = time.perf_counter()
-        for c in self.islands:
-            c.begin()
-
-    def step(self) -> bool:
-        for k, c in enumerate(self.islands):
-            if not self._stopped[k]:
-                self._stopped[k] = c.step()
-        self.iteration += 1
-        reasons = [c.stop_reason for c in self.islands]
-        budget = self.config.stop.max_evaluations
-        over = budget is not None and self.evaluations >= budget
-        if "target" not in reasons and not over:
-            if self.recombine_every and self.iteration % self.recombine_every == 0:
-                self.recombine()
-            elif all(self._stopped) and self._at_stop_left > 0:
-                self._at_stop_left -= 1
-                self.recombine()
-        self.history.append([self.evaluations, min(self.best_npde, 1.0)])
-        if self.on_iteration is not None:
-            self.on_iteration(self)
-        if "target" in reasons:
-            self.stop_reason = "target"
-        elif all(self._stopped):
-            self.stop_reason = self.leader.stop_reason
-        elif over:
-            self.stop_reason = "budget"
-        return bool(self.stop_reason)
-
-    def recombine(self) -> bool:
-        """Replace the worst island by Alg. 1 started from the best fleet of every island's poses
-        (`recombine.recombined_layout`), if that fleet is better than the worst island's incumbent; True if so."""
-        from .recombine import recombined_layout
-        pool = list(self._archive)
-        for c in self.islands:
-            pool += [(sp.type, sp.representative.copy()) for sp in c.population]
-            pool += [(p.sensor_type, p.params.copy()) for p in c.best_layout]
-        evaluator = self.evaluator
-        layout, spent = recombined_layout(evaluator, self.types, pool, rng=self._rng, apart=self.apart,
-                                          contribution_factor=self.config.contribution_factor)
-        self._spent += spent
-        if not layout:
-            return False
-        f = score_layout(evaluator, layout)
-        k = max(range(len(self.islands)), key=lambda i: self.islands[i].incumbent_key)
-        worst = self.islands[k]
-        if f >= worst.best_npde - 1e-12:
-            return False
-        self._archive += [(p.sensor_type, p.params.copy()) for p in worst.best_layout]
-        self._spent += worst.evaluations  # what the replaced island spent still counts
-        fresh = CooperativeCMA(evaluator, self.types, self._own, validation=self.islands[k].validation,
-                               seed=int(self._rng.integers(2 ** 31)), apart=self.apart,
-                               initial_params=[(p.sensor_type, p.params) for p in layout])
-        fresh.begin()
-        self.islands[k], self._stopped[k], self._born[k] = fresh, False, self.iteration
-        self._events.append((self.iteration, "recombine", len(layout), f))
-        return True
-
-    def change_evaluator(self, evaluator: NPDEEvaluator, validation: NPDEEvaluator | None = None) -> None:
-        for c in self.islands:
-            c.change_evaluator(evaluator, validation)
-
-    def remove_species(self, sp: Species) -> None:
-        next(c for c in self.islands if sp in c.population).remove_species(sp)
-
-    def remove_species_of(self, sensor_type: SensorType, keep: int) -> list[Species]:
-        return [sp for c in self.islands for sp in c.remove_species_of(sensor_type, keep)]
-
-    def forget_incumbent(self) -> None:
-        """The leader's incumbent (the layout the fleet went to) cannot be had."""
-        self.leader.forget_incumbent()
-
-    def forget_incumbent_beyond(self, sensor_type: SensorType, alive: int) -> None:
-        for c in self.islands:
-            c.forget_incumbent_beyond(sensor_type, alive)
-
-
-def make_cc(evaluator: NPDEEvaluator, sensor_types: Sequence[SensorType], config: CCConfig = CCConfig(), *,
-            populations: int = 1, recombine_every: int = 0, seed: int = 0, on_iteration=None, apart=None,
-            validation: NPDEEvaluator | None = None):
-    """Alg. 1 itself for one population without recombination, IslandCC otherwise."""
-    if populations == 1 and not recombine_every:
-        return CooperativeCMA(evaluator, sensor_types, config, seed=seed, on_iteration=on_iteration, apart=apart,
-                              validation=validation)
-    return IslandCC(evaluator, sensor_types, config, populations=populations, seed=seed, validation=validation,
-                    on_iteration=on_iteration, apart=apart, recombine_every=recombine_every)
+    def result(self) -> PlacementResult:
+        return PlacementResult(algorithm="cc", npde=self.best_npde, sensors=self.best_layout,
+                               evaluations=self.evaluations, iterations=self.iteration,
+                               wall_time_s=time.perf_counter() - self._t0, seed=self.seed, history=self.history,
+                               stop_reason=self.stop_reason, events=self.events)
