@@ -342,6 +342,7 @@ def test_the_building_polish_improves_cc_and_keeps_robots_free_and_apart():
     b = fleet_bound(problem, candidates=200, seed=0, layouts=[r.sensors], time_limit=30)
     assert 0.05 < b["lp_bound_npde"] <= b["bound_npde"] + 1e-9 <= r.npde + 1e-9
     assert b["bound_npde"] <= b["layout_npde"] + 1e-9
+    assert isinstance(b["layout_meets_6"], bool)  # the programme has no (6); whether its layout meets it
     # the swap (swap.swapped_result): CC used 5 robots here; without its weakest, 4 are left and there is
     # room for 4 more; robots are added or moved, free of the debris and apart from the others, within 4 + 4,
     # and (6) holds

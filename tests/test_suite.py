@@ -45,6 +45,18 @@ def test_a_run_fails_above_the_larger_of_the_floor_and_one_and_a_half_times_the_
     assert row["ratio_median"] == pytest.approx(0.2)
 
 
+def test_the_table_says_when_the_bounds_own_layout_breaks_constraint_6():
+    from twin.suite import suite_markdown
+    recs = [_record(0, 0.05)]
+    rows = [scene_row("blind", recs, {"bound_npde": 0.02, "optimal": True, "layout_meets_6": False}),
+            scene_row("fits", recs, {"bound_npde": 0.02, "optimal": True, "layout_meets_6": True})]
+    assert rows[0]["bound_meets_6"] is False and rows[1]["bound_meets_6"] is True
+    table = suite_markdown({"folder": "f", "seeds": 1, "algorithm": "cc", "fail_rule": "r", "failures": 2,
+                            "scenes": rows, "skipped_2d": []})
+    line = {r: next(x for x in table.splitlines() if x.startswith(f"| {r} |")) for r in ("blind", "fits")}
+    assert "breaks (6)" in line["blind"] and "breaks (6)" not in line["fits"]
+
+
 def test_the_suite_runs_every_3d_scene_of_a_folder_writes_its_tables_and_resumes(tmp_path, capsys):
     folder = tmp_path / "scenes"
     folder.mkdir()

@@ -18,7 +18,7 @@ from .pipeline import (IN_SAMPLE, OUT_OF_SAMPLE, OUT_OF_SAMPLE_FACTOR, VALIDATIO
                        layout_entries, npde_on, params_from_entry, refined, stop_criteria, write_json)
 from .placement.camera import Camera, as_matrix
 from .placement.cc import CooperativeCMA
-from .placement.cost import NPDEEvaluator, Region
+from .placement.cost import NPDEEvaluator, Region, satisfies_contribution_constraint
 from .placement.glob import run_glob
 from .placement.region3d import RegionError, region3d
 from .placement.result import PlacedSensor, PlacementResult, score_layout
@@ -412,9 +412,12 @@ def fleet_bound(problem: Problem3D, *, candidates: int = 1000, seed: int = 0, la
     richer the candidates, the closer it is to the true limit (`spread`, rad: the aimed ones look from up to
     that far off their sample's normal; 0, the experiment's table, aims along it; the re-seat's use 60 deg).
 
+    The programme has no constraint (6): where its layout breaks (6) (`layout_meets_6` false: one of its robots
+    contributes less than T_c), the bound is below what a layout that meets (6), as CC's, can reach.
+
     Returns `bound_npde`, `layout_npde` (eq. 9 with the scenario's f_c for the programme's chosen candidates),
-    `layout_apart` (whether those keep apart), `lp_bound_npde` (the relaxation, for comparison), `optimal`,
-    and the candidates' counts."""
+    `layout_apart` (whether those keep apart), `layout_meets_6`, `lp_bound_npde` (the relaxation, for
+    comparison), `optimal`, and the candidates' counts."""
     from .placement.bounds import CandidateProgramme
     from .placement.polish import close_pairs
     apart = KeepApart(problem.scenario)
@@ -425,8 +428,11 @@ def fleet_bound(problem: Problem3D, *, candidates: int = 1000, seed: int = 0, la
     out = programme.solve(integer=True, time_limit=time_limit) if integer else lp
     chosen = out["chosen"]
     layout = [PlacedSensor(t, q) for t, q in chosen]
+    layout_npde = score_layout(problem.evaluator, layout) if layout else 1.0  # sets the contributions
+    t_c = problem.scenario.optimiser.contribution_factor / max(1, len(layout))
     return {"bound_npde": out["bound"], "lp_bound_npde": lp["bound"], "optimal": out["optimal"],
-            "layout_npde": score_layout(problem.evaluator, layout) if layout else 1.0,
+            "layout_npde": layout_npde,
+            "layout_meets_6": satisfies_contribution_constraint([s.contribution for s in layout], t_c),
             "layout_apart": close_pairs([t for t, _ in chosen], [q for _, q in chosen], apart) == 0,
             "layout": [(t.name, [round(float(v), 4) for v in q]) for t, q in chosen],
             "candidates": len(programme.poses), "keep_apart_groups": len(programme.groups)}

@@ -86,6 +86,7 @@ def scene_row(name: str, records: list[dict], bound: dict) -> dict:
             "npde_out_of_sample_median": float(np.median(oos)), "npde_out_of_sample_worst": float(oos.max()),
             "npde_median": float(np.median([r["npde"] for r in records])),
             "bound_npde": bound["bound_npde"], "bound_optimal": bound["optimal"],
+            "bound_meets_6": bound.get("layout_meets_6"),
             "ratio_median": float(np.median(oos) / bound["bound_npde"]) if bound["bound_npde"] > 0 else None,
             "fail_above": limit, "failures": int((oos > limit).sum()),
             "failed_seeds": [int(r["job"]["seed"]) for r, f in zip(records, oos) if f > limit],
@@ -127,12 +128,14 @@ def _run_suite_job(job: SuiteJob) -> dict:
 def suite_markdown(suite: dict) -> str:
     lines = [f"# Suite: {suite['folder']}, {suite['seeds']} seeds per scene, known map, {suite['algorithm']}",
              "", f"NPDE out of sample (fresh samples, 5x as many). A run fails when {suite['fail_rule']}. "
-             f"Failures: **{suite['failures']}**.", "",
+             f"Failures: **{suite['failures']}**. The bound's programme has no constraint (6): where its own "
+             "layout breaks (6), a layout that meets it, as CC's does, may not reach the bound.", "",
              "| scene | median | worst | in-sample median | bound | median / bound | failures | robots | "
              "densities | wall s |", "|---|---|---|---|---|---|---|---|---|---|"]
     for r in suite["scenes"]:
         ratio = "-" if r["ratio_median"] is None else f"{r['ratio_median']:.2f}x"
-        bound = f"{r['bound_npde']:.4f}" + ("" if r["bound_optimal"] else " (not optimal)")
+        bound = f"{r['bound_npde']:.4f}" + ("" if r["bound_optimal"] else " (not optimal)") + \
+            (" (its layout breaks (6))" if r.get("bound_meets_6") is False else "")
         lines.append(f"| {r['scene']} | {r['npde_out_of_sample_median']:.4f} | {r['npde_out_of_sample_worst']:.4f} | "
                      f"{r['npde_median']:.4f} | {bound} | {ratio} | {r['failures']}/{r['seeds']} | "
                      f"{r['robots_median']:g} | {r['evaluations_median']:.0f} | {r['wall_time_s_median']:.0f} |")
