@@ -110,6 +110,20 @@ def test_car_door_robots_crowding_the_door_all_get_there_without_collisions(tmp_
 
 
 @pytest.mark.slow
+def test_when_the_rounds_run_out_before_ccs_stop_rule_the_last_move_is_refined(tmp_path):
+    """One round of 10 CC iterations cannot meet the museum's target: the loop ends by `max_rounds`, and that
+    round's move goes to the refined incumbent (the swap and the polish), as CC's own stop would send it."""
+    out = tmp_path / "one"
+    text = "{region: {samples: 300}, mission: {max_rounds: 1, cc_iterations: 10}}"
+    assert main(["run", MUSEUM, "--out", str(out), "--seed", "0", "--quiet", "--scenario-text", text]) == 0
+    rec = json.loads((out / "result.json").read_text())
+    assert rec["stop_reason"] == "rounds" and len(rec["rounds"]) == 1
+    [refined] = [e for e in rec["events"] if e["event"] == "refined"]
+    assert refined["npde_map_after"] <= refined["npde_map_before"]
+    assert rec["collisions"] == {"robot_environment": 0, "robot_robot": 0}
+
+
+@pytest.mark.slow
 def test_a_failed_robot_stops_and_the_run_completes_from_a_saved_map(tmp_path):
     """--map PATH.bt (pre-loaded) and --fail: the failed robot never moves after T and is not in the layout."""
     first = tmp_path / "first"

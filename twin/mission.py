@@ -917,7 +917,8 @@ class Mission:
             best = [PlacedSensor(s.sensor_type, s.params.copy()) for s in self.cc.best_layout]
             if best and score_layout(evaluator, best) < score_layout(evaluator, sensors) - 1e-9:
                 sensors, species = best, {}
-            if stopped and self.cc.best_layout:  # the last move: to the refined incumbent, as a known map's run
+            last = stopped or k == self.spec.max_rounds - 1  # CC's stop rule fired, or the rounds run out
+            if last and self.cc.best_layout:  # the last move: to the refined incumbent, as a known map's run
                 sensors, species = self.refined(evaluator), {}
             goals = self.pick_goals(sensors, evaluator)
             self.no_path = set()
