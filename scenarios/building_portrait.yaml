@@ -8,8 +8,8 @@
 # (Level landscape Kinects and a box up to the slab: CC 0.40, see BUILD_NOTES.md.)
 # A variant of scenarios/building.yaml, which has the paper's mount (level landscape Kinects, the box up to the
 # slab): this is the mount the building had from issue 4 to issue 15 and on which its optimiser was tuned (the
-# islands, the polish, the fill and the re-seat: see building.yaml's optimiser and BUILD_NOTES.md, sessions
-# 5-9). Here with the paper's optimiser (Alg. 1 as in Sec. V, the 3D stopping rule).
+# islands, the polish, the fill and the re-seat of BUILD_NOTES.md, sessions 5-9, since deleted or replaced).
+# Here with the defaults every scenario has.
 name: building_portrait
 description: "Sec. VI-B building, portrait Kinects (2 ground tilted 40 deg), box under the slab; 4 ground + 4 aerial"
 seed: 0

@@ -318,16 +318,16 @@ def test_the_swap_adds_an_unused_robot_where_it_lowers_the_npde_most():
     apart_two = _over(t, PATCHES[1:])
     out, f, _ = swapped_layout(ev, apart_two, [t], apart=far, rng=np.random.default_rng(0), per_type=300)
     assert all(far(None, a.params, None, b.params) for i, a in enumerate(out) for b in out[i + 1:])
-    assert f == pytest.approx(score_layout(ev, apart_two)) and len(out) == 2
+    assert f is None and len(out) == 2  # nothing beat the start: it comes back, NPDE None
     # a covered region: nothing lowers eq. (9), the layout comes back as it was
     three = _over(sensor_type(max_count=5), PATCHES)
     assert score_layout(ev, three) == 0.0
     out, f, _ = swapped_layout(ev, three, [three[0].sensor_type], rng=np.random.default_rng(0), per_type=100)
-    assert f == 0.0 and sorted(s.params.tolist() for s in out) == sorted(s.params.tolist() for s in three)
+    assert f is None and sorted(s.params.tolist() for s in out) == sorted(s.params.tolist() for s in three)
 
 
 def test_the_swap_moves_a_robot_off_a_patch_another_already_covers_when_the_fleet_has_no_room():
-    # what the fill could not do: two robots over patch 0 and a fleet of two; one of them belongs over patch 1
+    # a move that only adds could not do it: two robots over patch 0 and a fleet of two; one belongs over patch 1
     from twin.placement.swap import swapped_layout
     ev = NPDEEvaluator(patches_region(PATCHES[:2]))
     t = sensor_type(max_count=2)
@@ -376,8 +376,10 @@ def test_the_refinement_swaps_then_polishes_within_its_budget_and_only_when_the_
         out = refined(ev, dataclasses.replace(result, evaluations=cap), o, fleet=[t])
         real = ev.density_evaluations - before
         assert out.evaluations - cap == real  # every density counted
-        assert real <= cap + 4 * 13  # checked once per generation: one more of pycma's 13 candidates of 4
+        assert real <= cap + 4 * 12  # checked once per generation: one more of pycma's 12 candidates of 4
         assert [e[1] for e in out.events[-2:]] == ["swap", "polish"]
+        swap_spent = out.history[len(result.history)][0] - cap  # the swap's entry comes first after CC's
+        assert swap_spent <= cap // 2  # its candidates get at most half of the step's densities
         assert len(out.sensors) == 4 and out.npde < result.npde - 0.1  # random candidates: parts of the patches
         assert out.npde == pytest.approx(score_layout(ev, out.sensors))
     assert [e[1] for e in refined(ev, dataclasses.replace(result, evaluations=4000), o).events[-1:]] == \

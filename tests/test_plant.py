@@ -327,11 +327,12 @@ def test_the_building_polish_improves_cc_and_keeps_robots_free_and_apart():
     r = run_placement3d(problem, algorithm="cc", seed=0)
     polish = [e for e in r.events if e[1] == "polish"]
     assert len(polish) == 1 and r.events[-1] == polish[0]  # the swap, then the polish in what is left
+    assert [e[1] for e in r.events[-2:]] == ["swap", "polish"]
     before = [e for e in r.events if e[1] == "best"][-1][3]  # CC's incumbent
     assert r.npde <= before  # never worse (with Alg. 1's finer floor, CC leaves it little here: 0.3903 both)
     assert r.evaluations == r.history[-1][0] and r.history[-1][1] == r.npde
     assert 12000 <= r.evaluations <= 12000 + 13 * 8  # the budget is shared, checked once per generation
-    from twin.placement.result import score_layout
+    from twin.placement.result import PlacedSensor, score_layout
     assert score_layout(problem.evaluator, r.sensors) == pytest.approx(r.npde)
     from twin.placement.polish import close_pairs
     assert all(problem.checker.free(s.sensor_type.kind, s.params) for s in r.sensors)
@@ -342,10 +343,14 @@ def test_the_building_polish_improves_cc_and_keeps_robots_free_and_apart():
     b = fleet_bound(problem, candidates=200, seed=0, layouts=[r.sensors], time_limit=30)
     assert 0.05 < b["lp_bound_npde"] <= b["bound_npde"] + 1e-9 <= r.npde + 1e-9
     assert b["bound_npde"] <= b["layout_npde"] + 1e-9
-    assert isinstance(b["layout_meets_6"], bool)  # the programme has no (6); whether its layout meets it
+    # the programme has no (6); whether its layout meets it, from its robots' contributions (eq. 11)
+    by_name = {t.name: t for t in problem.types}
+    chosen = [PlacedSensor(by_name[name], np.array(q)) for name, q in b["layout"]]
+    score_layout(problem.evaluator, chosen)
+    assert b["layout_meets_6"] == all(s.contribution >= 0.25 / len(chosen) for s in chosen)
     # the swap (swap.swapped_result): CC used 5 robots here; without its weakest, 4 are left and there is
-    # room for 4 more; robots are added or moved, free of the debris and apart from the others, within 4 + 4,
-    # and (6) holds
+    # room for 4 more; robots are added or moved, free of the debris and apart from the others, within each
+    # type's count, and (6) holds
     import dataclasses
     from twin.placement.swap import swapped_result
     weakest = min(r.sensors, key=lambda s: s.contribution)

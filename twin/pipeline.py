@@ -21,7 +21,7 @@ from .placement.dgc import DGCModel, area_per_pixel_cost, run_dgc
 from .placement.glob import run_glob
 from .placement.greedy import run_greedy
 from .placement.polish import polished_result
-from .placement.swap import swapped_result
+from .placement.swap import canonical_order, swapped_result
 from .placement.polygon2d import CoverageLimit, polygon_region, sensor_lower_bound, single_camera_limit
 from .placement.result import PlacedSensor, PlacementResult, score_layout
 from .placement.species import DownwardCamera2D
@@ -160,8 +160,10 @@ def refined(evaluator, result: PlacementResult, o, *, apart=None, fleet=(), seed
     first found); then the layout is polished by one CMA-ES over all its sensors (`polish.polished_result`:
     Alg. 1 moves one sensor at a time, and where footprints meet two must move together). The polish's first
     step is Alg. 1's floor γ (where the species stopped shrinking), its patience Alg. 1's; the step spends at
-    most as many densities again as Alg. 1 did (within `max_evaluations`), half of it at most on the swap's
-    candidates. A result that met the target, or has no incumbent, is returned as it is."""
+    most as many densities again as Alg. 1 did (within `max_evaluations`; the polish checks between its
+    generations, so up to one generation more), half of it at most on the swap's candidates. Without a fleet (2D)
+    or without (6) (a fixed n) there is no swap. A result that met the target, or has no incumbent, is returned
+    as it is."""
     if not o.refine or not result.sensors or result.stop_reason == "target":
         return result
     left = result.evaluations if o.max_evaluations is None else \
@@ -170,6 +172,7 @@ def refined(evaluator, result: PlacementResult, o, *, apart=None, fleet=(), seed
         return result
     factor = None if o.fixed_n else o.contribution_factor
     start = result.evaluations
+    result = replace(result, sensors=canonical_order(result.sensors, fleet))  # the step is a function of the layout
     if fleet and factor is not None:
         result = swapped_result(evaluator, result, fleet, seed=seed, apart=apart, contribution_factor=factor,
                                 max_evaluations=left // 2)

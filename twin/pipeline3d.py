@@ -429,10 +429,12 @@ def fleet_bound(problem: Problem3D, *, candidates: int = 1000, seed: int = 0, la
     chosen = out["chosen"]
     layout = [PlacedSensor(t, q) for t, q in chosen]
     layout_npde = score_layout(problem.evaluator, layout) if layout else 1.0  # sets the contributions
-    t_c = problem.scenario.optimiser.contribution_factor / max(1, len(layout))
+    o = problem.scenario.optimiser
+    t_c = o.contribution_factor / max(1, len(layout))
     return {"bound_npde": out["bound"], "lp_bound_npde": lp["bound"], "optimal": out["optimal"],
             "layout_npde": layout_npde,
-            "layout_meets_6": satisfies_contribution_constraint([s.contribution for s in layout], t_c),
+            "layout_meets_6": None if o.fixed_n else  # a fixed n has no (6)
+            satisfies_contribution_constraint([s.contribution for s in layout], t_c),
             "layout_apart": close_pairs([t for t, _ in chosen], [q for _, q in chosen], apart) == 0,
             "layout": [(t.name, [round(float(v), 4) for v in q]) for t, q in chosen],
             "candidates": len(programme.poses), "keep_apart_groups": len(programme.groups)}

@@ -156,7 +156,7 @@ def went_on(evaluations: int, incumbent: float, p: Polished) -> list[list[float]
 
 
 def continued(result: PlacementResult, t0: float, step: str, *, npde, sensors, evaluations, history):
-    """`result` gone on by one post-step (`step`: "polish" or "fill") begun at perf_counter `t0`: its
+    """`result` gone on by one post-step (`step`: "swap" or "polish") begun at perf_counter `t0`: its
     event is (iterations, step, sensors, NPDE after it)."""
     return dataclasses.replace(
         result, npde=npde, sensors=sensors, evaluations=evaluations, history=history,

@@ -9,13 +9,13 @@ the joint polish (`polish.py`) then refines it continuously. Measured on the sui
 """
 from __future__ import annotations
 
-import dataclasses
 import time
 
 import numpy as np
 
 from .bounds import candidate_poses
 from .cost import NPDEEvaluator, Sensor, satisfies_contribution_constraint
+from .polish import continued
 from .result import PlacedSensor, PlacementResult
 
 
@@ -28,22 +28,23 @@ def swapped_layout(evaluator: NPDEEvaluator, layout: list[PlacedSensor], fleet, 
     most among those that keep the robots apart (`apart`) and meet constraint (6) (T_c = contribution_factor / n;
     None: no such rule). It starts from the layout and from no robot (then its first moves are the greedy of max
     coverage) and keeps the better. With `max_evaluations`, the candidates are fewer so that all densities fit.
-    Returns the layout (the given one, in `canonical_order`, when nothing beats it), its NPDE, and the sensor
-    densities it cost (each pose's once; 0 and NPDE None when there was no room for a candidate)."""
-    types, layout = list(fleet), canonical_order(layout, fleet)
+    Poses of the layout that are no longer free (a map that changed in the closed loop) are left out, and so
+    are types with no robot left. Returns the layout, its NPDE (None when nothing beat the given layout, which
+    comes back in `canonical_order`), and the sensor densities it cost (each pose's once; 0 when there was no
+    room for a candidate)."""
+    types, layout = [t for t in fleet if t.max_count > 0], canonical_order(layout, fleet)
     if max_evaluations is not None:
         per_type = min(per_type, (max_evaluations - len(layout)) // max(1, len(types)))
     if not types or per_type < 1:
         return layout, None, 0
-    poses = [(s.sensor_type, np.asarray(s.params, float)) for s in layout]
+    poses = [(s.sensor_type, np.asarray(s.params, float)) for s in layout if s.sensor_type.feasible(s.params)]
+    start = list(range(len(poses)))
     poses += candidate_poses(types, evaluator.region, rng, per_type)
     D = np.array([evaluator.density(Sensor(t.camera, t.X_WC(q))) for t, q in poses])
     search = _LocalSearch(evaluator, poses, D, apart, contribution_factor)
-    start = list(range(len(layout)))
     members, f = min([search.run(start), search.run([])], key=lambda r: (r[1], len(r[0])))
-    f_start = evaluator.npde_of_densities(list(D[start]))
-    if f >= f_start:
-        return layout, f_start, len(poses)
+    if members == start and len(start) == len(layout):  # nothing beat the layout
+        return layout, None, len(poses)
     out = [PlacedSensor(*poses[k]) for k in members]
     for s, c in zip(out, evaluator.contributions(list(D[members]))):
         s.contribution = c
@@ -125,10 +126,7 @@ def swapped_result(evaluator: NPDEEvaluator, result: PlacementResult, fleet, *, 
                                          **kwargs)
     if spent == 0:
         return result
-    npde = min(npde, result.npde)
+    npde = result.npde if npde is None else npde
     evaluations = result.evaluations + spent
-    return dataclasses.replace(
-        result, npde=npde, sensors=layout, evaluations=evaluations,
-        history=list(result.history) + [[evaluations, npde]],
-        wall_time_s=result.wall_time_s + time.perf_counter() - t0,
-        events=list(result.events) + [(result.iterations, "swap", len(layout), npde)])
+    return continued(result, t0, "swap", npde=npde, sensors=layout, evaluations=evaluations,
+                     history=list(result.history) + [[evaluations, npde]])
