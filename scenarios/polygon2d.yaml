@@ -33,3 +33,4 @@ optimiser:  # the paper's 2D Alg. 1 parameters are the defaults (twin/scenario.p
   algorithm: cc
   n: 1  # CC starts from one species and finds the number itself
   patience: 50  # iterations without improvement of the best (paper, 2D)
+  target_npde: 0.01  # what is asked for, as in every 3D scenario: among layouts that meet it, fewer cameras win

@@ -72,7 +72,7 @@ def test_a_run_that_falls_short_says_so_one_line_each(square):
     scenario, problem = square
     rec = {"npde": 0.9322, "npde_out_of_sample": 0.93, "samples_out_of_sample": 200,
            "sensors": [{"robot": "aerial_0", "contribution": 0.9}, {"robot": "aerial_1", "contribution": 0.003}]}
-    o = scenario.optimiser  # contribution_factor 0.25: T_c = 0.125 for two robots
+    o = dataclasses.replace(scenario.optimiser, target_npde=None)  # factor 0.25: T_c = 0.125 for two robots
     assert summary_npde(rec) == "NPDE 0.9322 (out of sample 0.9300, 200 fresh samples)"
     assert shortfall_warnings(rec, o) == ["twin: warning: aerial_1 contributes 0.003 < T_c = 0.125 (eq. 6)"]
     o = dataclasses.replace(o, target_npde=0.01)
