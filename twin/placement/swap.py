@@ -106,6 +106,11 @@ class _LocalSearch:
                 rest = members if pos is None else members[:pos] + members[pos + 1:]
                 g = ev.npde_with_each(combination.partial(self.D[rest]), self.D)
                 g[~self.allowed(rest)] = np.inf
+                if self.factor is not None and rest:  # the new robot's own eq. (11) under T_c: (6) fails
+                    f_rest = ev.npde_of_densities(list(self.D[rest]))
+                    with np.errstate(divide="ignore", invalid="ignore"):
+                        own = (f_rest - g) / (1.0 - g)
+                    g[own < self.factor / (len(rest) + 1) - 1e-12] = np.inf
                 for k in np.argsort(g, kind="stable"):
                     if g[k] >= best:
                         break
