@@ -21,6 +21,7 @@ from twin.suite import experiment_suite  # noqa: E402
 CONFIGS = {
     "plain": "refine: false",  # Alg. 1 alone (this project's bookkeeping)
     "refine": "refine: true",  # the default: the refinement step after it (the swap, then the polish)
+    "small_tc": "contribution_factor: 0.02",  # T_c = 0.02 / n instead of the paper's 1 / (4n) (session 11)
 }
 
 
