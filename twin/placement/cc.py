@@ -356,10 +356,9 @@ class CooperativeCMA:
 
     @property
     def tolerance(self) -> float:
-        """The NPDE that counts as covered: the target (`stop.target_npde`, Alg. 1 line 3; 3D: 1 %) less twice
-        the Monte-Carlo error of eq. (9) there, 2 sqrt(t / m) (the errors lie in [0, 1], so their variance is at
-        most t), so that fresh samples see a covered layout meet the target too. -1 without a target: no layout
-        is covered and the paper's order holds (lowest NPDE, ties to fewer sensors)."""
+        """The NPDE that counts as covered (`covered_threshold` of the target `stop.target_npde` on this region's
+        samples), so that fresh samples see a covered layout meet the target too; -1 without a target, and the
+        paper's order holds (lowest NPDE, ties to fewer sensors)."""
         return covered_threshold(self.config.stop.target_npde, self.evaluator.region.size)
 
     def target_met(self) -> bool:

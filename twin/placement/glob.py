@@ -80,10 +80,10 @@ def run_glob(evaluator: NPDEEvaluator, sensor_types: Sequence[SensorType], *, se
 
     tolerance = covered_threshold(stop.target_npde, evaluator.region.size)
 
-    def covered(u) -> bool:
-        """CC's rule for the target: covered on the samples and on the validation draw."""
+    def covered(f_u: float, u) -> bool:
+        """CC's rule for the target: u (NPDE f_u) covered on the samples and on the validation draw."""
         nonlocal evaluations
-        if best_f > tolerance:
+        if f_u > tolerance:
             return False
         if validation is None:
             return True
@@ -92,7 +92,7 @@ def run_glob(evaluator: NPDEEvaluator, sensor_types: Sequence[SensorType], *, se
 
     start_f, start_ok = f(x0)
     best_f, best_u = (start_f, x0) if start_ok else (math.inf, None)
-    met = start_ok and covered(x0)
+    met = start_ok and covered(start_f, x0)
     iteration, since_best, reason = 0, 0, ""
     history = [[evaluations, min(best_f, 1.0)]]
     while True:
@@ -107,7 +107,7 @@ def run_glob(evaluator: NPDEEvaluator, sensor_types: Sequence[SensorType], *, se
             k = min(feasible, key=lambda j: fitness[j])
             if fitness[k] < best_f:
                 best_f, best_u, since_best = fitness[k], np.array(candidates[k]), 0
-                met = covered(best_u)
+                met = covered(best_f, best_u)
         history.append([evaluations, min(best_f, 1.0)])
         reason = stop.reason(since_best=since_best, evaluations=evaluations, best=best_f, iteration=iteration,
                              target_met=met)

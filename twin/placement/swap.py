@@ -104,10 +104,11 @@ class _LocalSearch:
             best, move = f - 1e-9, None
             for pos in [None, *range(len(members))]:  # None: add; else replace members[pos]
                 rest = members if pos is None else members[:pos] + members[pos + 1:]
-                g = ev.npde_with_each(combination.partial(self.D[rest]), self.D)
+                partial = combination.partial(self.D[rest])
+                g = ev.npde_with_each(partial, self.D)
                 g[~self.allowed(rest)] = np.inf
                 if self.factor is not None and rest:  # the new robot's own eq. (11) under T_c: (6) fails
-                    f_rest = ev.npde_of_densities(list(self.D[rest]))
+                    f_rest = ev.npde_of_partial(partial)
                     with np.errstate(divide="ignore", invalid="ignore"):
                         own = (f_rest - g) / (1.0 - g)
                     g[own < self.factor / (len(rest) + 1) - 1e-12] = np.inf
