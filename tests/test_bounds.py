@@ -4,7 +4,7 @@ import itertools
 import numpy as np
 import pytest
 
-from twin.placement.bounds import ball_groups, candidate_poses, no_overlap_bound, sample_scores
+from twin.placement.bounds import ball_groups, candidate_poses, max_fusion_bound, no_overlap_bound, sample_scores
 from twin.placement.camera import Camera
 from twin.placement.cost import Region, bounded_error, combine_max, npde
 from twin.placement.species import RobotCamera
@@ -84,6 +84,37 @@ def test_the_integer_bound_is_the_best_layout_of_the_summed_scores_and_below_eve
     maxed = min(npde(1 - combine_max(a[list(c)])) for c in layouts)
     assert r["bound"] == pytest.approx(summed, abs=2e-3)  # HiGHS stops at a relative gap of 1e-3
     assert lp["bound"] <= r["bound"] + 1e-9 <= maxed + 1e-9
+
+
+def test_under_eq_8_two_footprints_on_the_same_samples_do_not_add_up():
+    a = np.full((2, 10), 0.5)  # the case above: max-fusion's bound is eq. (8)'s true 0.5, not 0
+    r = max_fusion_bound(a, [0, 0], [2])
+    assert r["bound"] <= 0.5 + 1e-9 and r["bound"] == pytest.approx(0.5, abs=1e-3) and r["optimal"]
+    assert r["value"] == pytest.approx(0.5)
+
+
+def test_the_max_fusion_bound_keeps_robots_apart():
+    a = np.array([[1, 1, 0, 0], [0, 0, 1, 1], [0.5, 0.5, 0.5, 0.5]])
+    assert max_fusion_bound(a, [0, 0, 0], [2])["bound"] == pytest.approx(0.0, abs=1e-3)  # 0 and 1 cover all
+    r = max_fusion_bound(a, [0, 0, 0], [2], groups=[np.array([0, 1])])  # ... but cannot both hold a robot
+    assert r["bound"] <= 0.25 + 1e-9 and r["bound"] == pytest.approx(0.25, abs=1e-3)
+    assert sorted(r["x"]) in ([0, 2], [1, 2]) and r["value"] == pytest.approx(0.25)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_the_max_fusion_bound_is_below_every_layout_and_the_greedy_layout_above_the_best(seed):
+    rng = np.random.default_rng(seed)
+    a = np.where(rng.random((8, 30)) < 0.4, rng.uniform(0.1, 1.0, (8, 30)), 0.0)
+    w = rng.uniform(0.5, 2.0, 30)
+    type_of, counts, groups = np.array([0, 0, 0, 0, 0, 1, 1, 1]), np.array([2, 2]), [np.array([0, 1, 5])]
+    layouts = [c for n in range(1, 5) for c in itertools.combinations(range(8), n)
+               if all(np.sum(type_of[list(c)] == t) <= counts[t] for t in range(2)) and len(set(c) & {0, 1, 5}) <= 1]
+    best = min(npde(1 - combine_max(a[list(c)]), w) for c in layouts)
+    r = max_fusion_bound(a, type_of, counts, w, groups=groups)
+    assert r["bound"] <= best + 1e-9 and best <= r["value"] + 1e-9
+    assert r["value"] == pytest.approx(npde(1 - combine_max(a[r["x"]]), w))
+    # tight enough to matter: the additive bound is 0.07-0.16 below the best layout on these instances
+    assert best - r["bound"] < 0.03 and r["bound"] > no_overlap_bound(a, type_of, counts, w, groups=groups)["bound"]
 
 
 def test_ball_groups_join_close_pairs_and_never_far_ones():

@@ -342,6 +342,7 @@ def test_the_building_polish_improves_cc_and_keeps_robots_free_and_apart():
     from twin.pipeline3d import fleet_bound
     b = fleet_bound(problem, candidates=200, seed=0, layouts=[r.sensors], time_limit=30)
     assert 0.05 < b["lp_bound_npde"] <= b["bound_npde"] + 1e-9 <= r.npde + 1e-9
+    assert b["bound_npde"] == max(b["no_overlap_bound_npde"], b["max_fusion_bound_npde"])  # f_c = max: both
     assert b["bound_npde"] <= b["layout_npde"] + 1e-9
     # the programme has no (6); whether its layout meets it, from its robots' contributions (eq. 11)
     by_name = {t.name: t for t in problem.types}

@@ -403,21 +403,22 @@ def layout_from_record(problem: Problem3D, record: dict) -> list[PlacedSensor]:
 
 def fleet_bound(problem: Problem3D, *, candidates: int = 1000, seed: int = 0, layouts=(), integer: bool = True,
                 time_limit: float = 120.0, spread: float = 0.0) -> dict:
-    """Sec. VI-B's physical limit over the fleet's real footprints: the lower bound on NPDE of
-    `placement.bounds.no_overlap_bound` over `candidates` poses per robot type (`candidate_poses`); the poses of
-    `layouts` (lists of PlacedSensor, e.g. CC's results) join them, so the bound is below the NPDE of each of
-    those layouts whose robots keep apart, on this region (the experiment's CC runs are scored on their own
-    seeds' samples). Robots keep apart (`KeepApart.conflict_groups`); close pairs the groups miss
-    are allowed, so the bound only gets lower. It bounds layouts made of these candidates, not every pose: the
-    richer the candidates, the closer it is to the true limit (`spread`, rad: the aimed ones look from up to
-    that far off their sample's normal; 0, the experiment's table, aims along it; the re-seat's use 60 deg).
+    """Sec. VI-B's physical limit over the fleet's real footprints: a lower bound on the NPDE of every layout of
+    `candidates` poses per robot type (`candidate_poses`) whose robots keep apart (`KeepApart.conflict_groups`;
+    close pairs the groups miss are allowed, so the bound only gets lower). The poses of `layouts` (lists of
+    PlacedSensor, e.g. CC's results) join the candidates, so the bound is below each of those layouts on this
+    region. It bounds layouts made of these candidates, not every pose: the richer the candidates, the closer it
+    is to the true limit (`spread`, rad: the aimed ones look from up to that far off their sample's normal).
 
-    The programme has no constraint (6): where its layout breaks (6) (`layout_meets_6` false: one of its robots
-    contributes less than T_c), the bound is below what a layout that meets (6), as CC's, can reach.
+    Two bounds, the larger reported: `placement.bounds.no_overlap_bound` (overlapping footprints add up; valid for
+    any f_c) and, when f_c = max (eq. 8), `max_fusion_bound` (a sample counts its best robot only). Neither has
+    constraint (6): where the best layout found breaks (6) (`layout_meets_6` false: one of its robots contributes
+    less than T_c), a layout that meets (6), as CC's, may not reach the bound.
 
-    Returns `bound_npde`, `layout_npde` (eq. 9 with the scenario's f_c for the programme's chosen candidates),
-    `layout_apart` (whether those keep apart), `layout_meets_6`, `lp_bound_npde` (the relaxation, for
-    comparison), `optimal`, and the candidates' counts."""
+    Returns `bound_npde`, `no_overlap_bound_npde`, `max_fusion_bound_npde` (None under a p-norm), `lp_bound_npde`
+    (the no-overlap relaxation, for comparison), `layout` and `layout_npde` (the best of the programmes' own
+    layouts, by eq. 9 with the scenario's f_c), `layout_apart`, `layout_meets_6`, `optimal` (that layout
+    reaches the bound to 1e-3: the bound is the optimum over these candidates) and the candidates' counts."""
     from .placement.bounds import CandidateProgramme
     from .placement.polish import close_pairs
     apart = KeepApart(problem.scenario)
@@ -425,14 +426,21 @@ def fleet_bound(problem: Problem3D, *, candidates: int = 1000, seed: int = 0, la
     programme = CandidateProgramme(problem.evaluator, problem.types, np.random.default_rng([seed, 11]), candidates,
                                    pool, apart, spread=spread)
     lp = programme.solve(integer=False)
-    out = programme.solve(integer=True, time_limit=time_limit) if integer else lp
-    chosen = out["chosen"]
-    layout = [PlacedSensor(t, q) for t, q in chosen]
-    layout_npde = score_layout(problem.evaluator, layout) if layout else 1.0  # sets the contributions
+    solved = [programme.solve(integer=True, time_limit=time_limit) if integer else lp]
+    if math.isinf(problem.evaluator.combination.p):
+        solved.append(programme.solve_max_fusion())
+    layouts_found = [[PlacedSensor(t, q) for t, q in out["chosen"]] for out in solved]
+    scores = [score_layout(problem.evaluator, layout) if layout else 1.0 for layout in layouts_found]
+    best = int(np.argmin(scores))
+    layout, chosen = layouts_found[best], solved[best]["chosen"]
+    score_layout(problem.evaluator, layout)  # sets its robots' contributions
+    bound = max(out["bound"] for out in solved)
     o = problem.scenario.optimiser
     t_c = o.contribution_factor / max(1, len(layout))
-    return {"bound_npde": out["bound"], "lp_bound_npde": lp["bound"], "optimal": out["optimal"],
-            "layout_npde": layout_npde,
+    return {"bound_npde": bound, "no_overlap_bound_npde": solved[0]["bound"],
+            "max_fusion_bound_npde": solved[1]["bound"] if len(solved) > 1 else None,
+            "lp_bound_npde": lp["bound"], "optimal": scores[best] - bound <= 1e-3,
+            "layout_npde": scores[best],
             "layout_meets_6": None if o.fixed_n else  # a fixed n has no (6)
             satisfies_contribution_constraint([s.contribution for s in layout], t_c),
             "layout_apart": close_pairs([t for t, _ in chosen], [q for _, q in chosen], apart) == 0,

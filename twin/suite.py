@@ -25,9 +25,11 @@ from .typed_yaml import ConfigError
 # 1.5x is the paper's own margin to the limit (Sec. VI-B), and 0.02 the paper's 3D figures' scale (0.0077 to
 # 0.206), under which a scene whose bound is 0 still passes.
 FAIL_FLOOR, FAIL_RATIO = 0.02, 1.5
-# HiGHS's limit on each scene's integer programme: past it the dual bound is reported (still a lower bound,
-# marked "not optimal"); scenes one robot covers have a bound of 0 that HiGHS is slow to prove
+# HiGHS's limit on each scene's no-overlap programme: past it the dual bound is reported (still a lower bound);
+# scenes one robot covers have a bound of 0 that HiGHS is slow to prove
 BOUND_TIME_LIMIT_S = 60.0
+# What `fleet_bound` computes, stored with each scene's bound: a cached bound of another version is solved again
+BOUND_VERSION = 2  # 2: the larger of the no-overlap and max-fusion bounds
 
 
 @dataclass(frozen=True)
@@ -68,12 +70,12 @@ def scene_bound(path: Path, records: list[dict], *, out: Path, overrides: str, c
     if cache.exists():
         stored = json.loads(cache.read_text())
         if stored.get("runs") == keys and stored.get("candidates_per_type") == candidates and \
-                stored.get("poses") == poses:  # the same runs' layouts among the candidates
+                stored.get("poses") == poses and stored.get("version") == BOUND_VERSION:  # the same runs' layouts among the candidates
             return stored
     problem = build_problem3d(load_scenario(path, override_text=overrides or None), seed=0)
     bound = fleet_bound(problem, candidates=candidates, seed=0, time_limit=BOUND_TIME_LIMIT_S,
                         layouts=[layout_from_record(problem, r) for r in records])
-    bound.update(runs=keys, candidates_per_type=candidates, poses=poses)
+    bound.update(runs=keys, candidates_per_type=candidates, poses=poses, version=BOUND_VERSION)
     write_json(cache, bound)
     return bound
 
@@ -86,6 +88,7 @@ def scene_row(name: str, records: list[dict], bound: dict) -> dict:
             "npde_out_of_sample_median": float(np.median(oos)), "npde_out_of_sample_worst": float(oos.max()),
             "npde_median": float(np.median([r["npde"] for r in records])),
             "bound_npde": bound["bound_npde"], "bound_optimal": bound["optimal"],
+            "bound_layout_npde": bound.get("layout_npde"),
             "bound_meets_6": bound.get("layout_meets_6"),
             "ratio_median": float(np.median(oos) / bound["bound_npde"]) if bound["bound_npde"] > 0 else None,
             "fail_above": limit, "failures": int((oos > limit).sum()),
@@ -128,13 +131,16 @@ def _run_suite_job(job: SuiteJob) -> dict:
 def suite_markdown(suite: dict) -> str:
     lines = [f"# Suite: {suite['folder']}, {suite['seeds']} seeds per scene, known map, {suite['algorithm']}",
              "", f"NPDE out of sample (fresh samples, 5x as many). A run fails when {suite['fail_rule']}. "
-             f"Failures: **{suite['failures']}**. The bound's programme has no constraint (6): where its own "
-             "layout breaks (6), a layout that meets it, as CC's does, may not reach the bound.", "",
+             f"Failures: **{suite['failures']}**. The bound is in sample, over candidate poses (the runs' among "
+             "them); \"gap\": the best layout the bound's programmes found does not reach it (that layout's NPDE "
+             "is given). The programmes have no constraint (6): where that layout breaks (6), a layout that meets "
+             "it, as CC's does, may not reach the bound.", "",
              "| scene | median | worst | in-sample median | bound | median / bound | failures | robots | "
              "densities | wall s |", "|---|---|---|---|---|---|---|---|---|---|"]
     for r in suite["scenes"]:
         ratio = "-" if r["ratio_median"] is None else f"{r['ratio_median']:.2f}x"
-        bound = f"{r['bound_npde']:.4f}" + ("" if r["bound_optimal"] else " (not optimal)") + \
+        gap = r.get("bound_layout_npde")
+        bound = f"{r['bound_npde']:.4f}" + ("" if r["bound_optimal"] or gap is None else f" (gap: {gap:.4f})") + \
             (" (its layout breaks (6))" if r.get("bound_meets_6") is False else "")
         lines.append(f"| {r['scene']} | {r['npde_out_of_sample_median']:.4f} | {r['npde_out_of_sample_worst']:.4f} | "
                      f"{r['npde_median']:.4f} | {bound} | {ratio} | {r['failures']}/{r['seeds']} | "

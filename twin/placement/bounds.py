@@ -14,6 +14,10 @@ with a_ki = min(1, d(s_k, i) / d(s_v, i)) the score candidate k alone gives samp
 feasible, so the optimum (or, stopped early, the solver's dual bound) bounds its NPDE from below: the NPDE the
 fleet would reach if its real footprints (occlusion and all) did not overlap. It is a bound for layouts made of
 the candidates; `pipeline3d.fleet_bound` chooses them.
+
+With f_c = max (eq. 8) a sample takes its best sensor's score, so the exact programme assigns each sample to one
+sensor (y_ki, Σ_k y_ki <= 1, y_ki <= x_k) and overlaps no longer add up. `max_fusion_bound` bounds it through
+its Lagrangian dual, which stays cheap where the programme itself (K x m assignments) is too large for HiGHS.
 """
 from __future__ import annotations
 
@@ -66,6 +70,13 @@ class CandidateProgramme:
         out["chosen"] = [self.poses[k] for k in np.flatnonzero(out["x"] > 0.5)]
         return out
 
+    def solve_max_fusion(self, iterations: int = 3000) -> dict:
+        """`max_fusion_bound` of these candidates; adds `chosen`, the (type, params) of its greedy layout."""
+        out = max_fusion_bound(self.scores, self.type_of, self.counts, self.weights, groups=self.groups,
+                               iterations=iterations)
+        out["chosen"] = [self.poses[k] for k in out["x"]]
+        return out
+
 
 def candidate_scores(evaluator, poses) -> sp.csr_matrix:
     """a_ki (K, m) of every candidate pose on the evaluator's region (eq. 2 with visibility, then eq. 7)."""
@@ -112,9 +123,7 @@ def fleet_rows(type_of: np.ndarray, counts: np.ndarray, groups, K: int, extra: i
     rows = [sp.csr_matrix((np.ones(K), (type_of, np.arange(K))), shape=(len(counts), K))]
     limits = [np.asarray(counts, float)]
     if len(groups):
-        r = np.concatenate([np.full(len(g), j) for j, g in enumerate(groups)])
-        c = np.concatenate(groups)
-        rows.append(sp.csr_matrix((np.ones(len(c)), (r, c)), shape=(len(groups), K)))
+        rows.append(group_matrix(groups, K))
         limits.append(np.ones(len(groups)))
     left = sp.vstack(rows)
     return sp.hstack([left, sp.csr_matrix((left.shape[0], extra))]).tocsr(), np.concatenate(limits)
@@ -151,3 +160,90 @@ def no_overlap_bound(scores, type_of: np.ndarray, counts: np.ndarray, weights: n
     x = res.x[:K] if res.x is not None else np.zeros(K)
     value = 1.0 + res.fun if res.x is not None else 1.0
     return {"bound": float(max(0.0, 1.0 + lower)), "value": float(max(0.0, value)), "x": x, "optimal": optimal}
+
+
+def group_matrix(groups, K: int) -> sp.csr_matrix:
+    """G (len(groups), K): G_gk = 1 when candidate k is in keep-apart group g."""
+    r = np.concatenate([np.full(len(g), j) for j, g in enumerate(groups)]) if len(groups) else np.zeros(0, int)
+    c = np.concatenate(groups) if len(groups) else np.zeros(0, int)
+    return sp.csr_matrix((np.ones(len(c)), (r, c)), shape=(len(groups), K))
+
+
+def greedy_max_fusion(A: sp.csr_matrix, type_of: np.ndarray, counts, w: np.ndarray, G: sp.csr_matrix):
+    """A layout of candidates under f_c = max: add the candidate of largest gain in Σ_i w_i max_k a_ki while its
+    type has room and no chosen candidate shares a keep-apart group with it. Returns (coverage, indices)."""
+    K, m = A.shape
+    rows = np.repeat(np.arange(K), np.diff(A.indptr))
+    left, banned = np.asarray(counts, float).copy(), np.zeros(K, bool)
+    cover, chosen, Gt = np.zeros(m), [], G.T.tocsr()
+    for _ in range(int(left.sum())):
+        gain = np.bincount(rows, weights=w[A.indices] * np.maximum(0.0, A.data - cover[A.indices]), minlength=K)
+        gain[banned | (left[type_of] <= 0)] = -1.0
+        k = int(np.argmax(gain))
+        if gain[k] <= 0.0:
+            break
+        chosen.append(k)
+        left[type_of[k]] -= 1
+        banned[k] = True
+        banned[G[Gt[k].indices].indices] = True
+        a, b = A.indptr[k], A.indptr[k + 1]
+        cover[A.indices[a:b]] = np.maximum(cover[A.indices[a:b]], A.data[a:b])
+    return float(w @ cover), chosen
+
+
+def max_fusion_bound(scores, type_of: np.ndarray, counts: np.ndarray, weights: np.ndarray | None = None, *,
+                     groups=(), iterations: int = 3000) -> dict:
+    """A lower bound on the NPDE of every layout of candidates under f_c = max (eq. 8), keeping apart: the
+    Lagrangian dual of the exact programme
+
+        max Σ_i Σ_k w_i a_ki y_ki  s.t. Σ_k y_ki <= 1,  0 <= y_ki <= x_k,  the fleet's rows (`fleet_rows`), x binary.
+
+    Relaxing Σ_k y_ki <= 1 with λ_i >= 0 and the keep-apart rows with μ_g >= 0 leaves
+
+        L(λ, μ) = Σ_i λ_i + Σ_g μ_g + the n_t largest positive v_k of each type t,
+        v_k = Σ_i max(0, w_i a_ki - λ_i) - Σ_{g ∋ k} μ_g,
+
+    and every L is at least the best layout's coverage (weak duality): so 1 - L bounds its NPDE from below
+    whatever (λ, μ) the descent stops at. Projected subgradient steps, Polyak's towards the coverage of a greedy
+    layout (`greedy_max_fusion`), halved after 30 steps without progress.
+
+    Returns `bound`, `value` (the greedy layout's NPDE: the gap to `bound` is what the dual leaves open), `x`
+    (that layout's candidate indices) and `optimal` (the gap is closed to 1e-4)."""
+    A = sp.csr_matrix(scores, dtype=float)
+    A.eliminate_zeros()
+    K, m = A.shape
+    w = np.ones(m) if weights is None else np.asarray(weights, float)
+    w = w / w.sum()
+    type_of, counts = np.asarray(type_of, int), np.asarray(counts, int)
+    G = group_matrix(groups, K)
+    reached, chosen = greedy_max_fusion(A, type_of, counts, w, G)
+    B = A.multiply(w[None, :]).tocsr()  # w_i a_ki, same pattern as A
+    rows = np.repeat(np.arange(K), np.diff(B.indptr))
+    lam, mu = 0.5 * np.asarray(B.max(axis=0).todense()).ravel(), np.zeros(G.shape[0])
+    best, scale, stall = np.inf, 1.0, 0
+    for _ in range(iterations):
+        r = np.maximum(0.0, B.data - lam[B.indices])
+        v = np.bincount(rows, weights=r, minlength=K) - G.T @ mu
+        x = np.zeros(K, bool)
+        for t, n in enumerate(counts):  # the inner maximum: each type's n_t best positive candidates
+            idx = np.flatnonzero((type_of == t) & (v > 0))
+            x[idx if n >= len(idx) else idx[np.argpartition(-v[idx], n - 1)[:n]]] = True
+        L = lam.sum() + mu.sum() + v[x].sum()
+        if L < best - 1e-12:
+            best, stall = L, 0
+        else:
+            stall += 1
+            if stall >= 30:
+                scale, stall = 0.5 * scale, 0
+        if best - reached <= 1e-4 or scale < 1e-6:
+            break
+        g = 1.0 - np.bincount(B.indices[(r > 0) & x[rows]], minlength=m)  # ∂L/∂λ
+        h = 1.0 - G @ x.astype(float)  # ∂L/∂μ
+        g[(lam <= 0) & (g > 0)], h[(mu <= 0) & (h > 0)] = 0.0, 0.0  # projected on λ, μ >= 0
+        norm = float(g @ g + h @ h)
+        if norm == 0.0:
+            break
+        step = scale * (L - reached) / norm
+        lam, mu = np.maximum(0.0, lam - step * g), np.maximum(0.0, mu - step * h)
+    return {"bound": float(max(0.0, 1.0 - best)), "value": 1.0 - reached, "x": np.array(chosen, int),
+            "optimal": bool(best - reached <= 1e-4)}
