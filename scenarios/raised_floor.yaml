@@ -5,9 +5,9 @@
 # (f = 1000 px) stands 2.5 m in front of the face at its middle height: the required density is its own,
 # 0.156-0.160 Mpx/m², a Kinect's within 1.27 m.
 # AERIAL ONLY: twin cannot stand a ground robot on a floor above z = 0. Its PlanarJoint (x, y, yaw) is welded
-# to the world frame at z = 0 (twin/plant/diagram.py), RobotSpec has no floor height, and the clearance check
-# lets a floor stand at most 5 cm above z = 0 (twin/plant/clearance.py, FLOOR_TOLERANCE; the mission's map and
-# planner assume the same 5 cm floor layer): a ground robot here would be inside the slab, never free.
+# to the world frame at z = 0 (twin/plant/diagram.py), RobotSpec has no floor height, and the collision check
+# lets a floor stand at most 2 cm above z = 0 (twin/plant/clearance.py, FLOOR_TOLERANCE; the mission's map and
+# planner treat a 5 cm floor layer, one map voxel): a ground robot here would be inside the slab, never free.
 # The drones' z_bounds are world heights, written as in the other scenes, [0.5, 2.8]: a drone's body (a
 # 0.3 m sphere, 0.1 m clearance) is free only from 0.7 m up, so the bottom 0.2 m of the box is in the slab's
 # clearance. And the crate's face reaches the floor: a level Kinect (0.1 m under the body) sees its bottom

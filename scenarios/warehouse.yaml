@@ -9,13 +9,14 @@ environment:
   models:
     - file: package://twin_models/warehouse/env.obj
       name: warehouse
+      xyz: [0.0, 0.0, -0.034]  # its floor's top is at z = 0.034 in the file; twin's ground robots stand on z = 0
       rgba: [0.7, 0.68, 0.62, 1.0]
 virtual_camera:
   camera: {focal: 1000.0, pixel_size: [1.0, 1.0], fov_deg: [60.0, 45.0]}
-  pose: {xyz: [-0.5, 0.5, 3.5], look_at: [3.33, 3.83, 0.9]}
+  pose: {xyz: [-0.5, 0.5, 3.466], look_at: [3.33, 3.83, 0.866]}  # the file's, 0.034 m lower
 region:
   density: null
-  box: [2.296, 2.94, 0.03, 4.356, 4.71, 1.75]
+  box: [2.296, 2.94, -0.004, 4.356, 4.71, 1.716]  # scene.json's, 0.034 m lower
   samples: 2000
 fleet:
   - type: ground

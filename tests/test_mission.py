@@ -61,6 +61,11 @@ def test_unknown_museum_run_maps_moves_and_covers_without_collisions(tmp_path):
     assert rec["npde"] < 0.15, rec["rounds"]
     assert rec["map_quality"]["precision"] >= 0.9 and rec["map_quality"]["recall"] >= 0.8
     assert sum(rec["travel_m"].values()) > 1.0 and rec["sim_time_s"] > 0
+    # the fleet is simulated: every robot tracked its plans, off them by at most a stop's braking distance
+    # (0.5² / (2 x 0.5) = 0.25 m for a drone at full speed) and far less on average
+    errors = rec["tracking_error_m"]
+    assert set(errors) == set(rec["travel_m"]) and max(e["max_m"] for e in errors.values()) > 0
+    assert all(0 <= e["rms_m"] <= e["max_m"] <= 0.25 + 0.02 and e["rms_m"] < 0.05 for e in errors.values())
     assert set(rec["timings_s"]) == {"optimise", "plan", "simulate", "map"}
     assert any(e[1] == "best" for e in rec["cc_events"])  # CC's own events are in the record
     for name in ("map.bt", "coverage.png", "replay.html", "scene.html"):

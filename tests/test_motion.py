@@ -11,6 +11,7 @@ from twin.motion.deconflict import min_separation, prioritised_schedule, robot_d
 from twin.motion.planner import (MapWorld, PlanningStats, close_voxels, drop_isolated_voxels, merge_voxels,
                                  plan_path, voxel_boxes)
 from twin.motion.trajectory import braking_trajectory, trapezoid_trajectory, wrap_angle
+from twin.plant.bodies import ROBOT_RADIUS
 
 RES = 0.1
 ROOT = Path(__file__).resolve().parents[1]
@@ -288,8 +289,13 @@ def test_museum_paths_across_the_room_keep_clear_of_the_true_boxes():
         assert path is not None and stats.result == "roadmap", (kind, stats)
         traj = trapezoid_trajectory(path, v_max=0.5, a_max=0.5, yaw_start=start[-1], yaw_goal=goal[-1],
                                     yaw_rate_max=1.0)
-        d = true_clearance(kind, traj.values(np.arange(0.0, traj.end_time(), 0.04)), truth)
+        Q = traj.values(np.append(np.arange(0.0, traj.end_time(), 0.04), traj.end_time()))
+        d = true_clearance(kind, Q, truth)
         assert d.min() >= 0.1 - RES
+        # the exact check on the twin's own geometry agrees: every move between samples (<= 2 cm) keeps the
+        # body 0.1 m - one voxel clear
+        need = ROBOT_RADIUS[kind] + 0.1 - RES
+        assert all(problem.checker.swept_free(kind, a, b, need=need) for a, b in zip(Q[:-1], Q[1:]))
         report.append(f"{kind}: {world.num_boxes(kind)} boxes, build {stats.build_s:.2f} s, plan "
                       f"{stats.total_s - stats.build_s:.2f} s ({stats.nodes} nodes, {len(path)} vertices, "
                       f"{traj.length():.1f} m, true clearance {d.min():.2f} m)")

@@ -31,6 +31,7 @@ from scipy.spatial import cKDTree
 
 from .motion.deconflict import prioritised_schedule, robot_distance, robot_distances
 from .motion.planner import MapWorld, plan_path
+from .motion.tracking import SimulatedFleet
 from .motion.trajectory import braking_trajectory, trapezoid_trajectory
 from .perception.cloud import depth_image_to_cloud_W
 from .perception.lidar import planar_scan_W
@@ -46,7 +47,6 @@ from .placement.result import PlacedSensor, score_layout
 from .placement.species import RobotCamera
 from .placement.visibility import EmbreeVisibility, ray_scene
 from .plant.bodies import ROBOT_RADIUS
-from .plant.diagram import pose_robots
 
 import logging  # noqa: E402
 
@@ -198,7 +198,6 @@ class Mission:
         self.failures = sorted(failures, key=lambda f: f[1])
         self.log = log or (lambda *_: None)
         twin = problem.twin
-        self.context = twin.diagram.CreateDefaultContext()
         self._world_scene = problem.scene  # the true scene, for simulating the laser scanners
         self.robots = []
         for r in twin.robots:
@@ -206,6 +205,9 @@ class Mission:
             if q is None:
                 raise MissionError(f"robot {r.name} has no start pose: an unknown-map run needs fleet[].starts")
             self.robots.append(FleetRobot(r.name, r.type, r.spec, r, np.asarray(q, float)))
+        # the fleet is simulated: one Simulator over the twin's diagram, its context what the sensors see
+        self.fleet = SimulatedFleet(twin, {r.name: r.q for r in self.robots})
+        self.context = self.fleet.context
         self._home = {r.name: r.q.copy() for r in self.robots}  # the starts: free, and apart from each other
         self._by_name = {r.name: r for r in self.robots}
         names = {r.name for r in self.robots}
@@ -217,6 +219,7 @@ class Mission:
         self.timings = Timings()
         self.collisions = {"robot_environment": 0, "robot_robot": 0}
         self._touching: set = set()
+        self._checked_at: dict = {}  # each robot's pose at the last collision check
         self.min_robot_distance = math.inf
         self.emergency_stops = 0  # stops not time-parameterised (the guard, or a block too near to brake for)
         self.rounds: list[dict] = []
@@ -252,15 +255,10 @@ class Mission:
     def _type_of(self, r: FleetRobot) -> RobotCamera:
         return next(t for t in self.problem.types if t.spec is r.spec)
 
-    def _pose_all(self) -> None:
-        pose_robots(self.problem.twin, self.context, {r.name: r.q for r in self.robots})
-        self.context.SetTime(self.t)
-
     def capture(self, robots=None) -> None:
         """Every working robot's depth image -> Kinect noise -> world cloud -> OctoMap (free space by rays), and
         each working ground robot's planar laser scan (`mission.lidar_height`)."""
         t0 = time.perf_counter()
-        self._pose_all()
         clouds = []
         for r in robots or self.robots:
             if not r.alive:
@@ -290,18 +288,25 @@ class Mission:
         self.timings.map += time.perf_counter() - t1
 
     def _check_collisions(self) -> None:
-        """Against the true geometry: each robot's body with the environment, and every pair of robots."""
+        """Against the true geometry, exactly, over each robot's move since the last check (taken straight: at
+        most speed x step_s on a smooth trajectory): each robot's body with the environment (`swept_free`), and
+        every pair of robots, their distance at the moves' midpoints less half of each move. Nothing is missed,
+        and a contact may be counted up to half a move (≤ 2.5 cm at 0.5 m/s and 0.1 s) early."""
         touching = set()
         by_name = self._by_name
-        for r in self.robots:
-            if not self.problem.checker.free(r.kind, r.q, need=ROBOT_RADIUS[r.kind]):  # bodies, true geometry
+        last = {r.name: self._checked_at.get(r.name, r.q) for r in self.robots}
+        for r in self.robots:  # the bodies, on the true geometry
+            if not self.problem.checker.swept_free(r.kind, last[r.name], r.q, need=ROBOT_RADIUS[r.kind]):
                 touching.add((r.name,))
+        mid = {r.name: (np.asarray(last[r.name], float) + np.asarray(r.q, float)) / 2 for r in self.robots}
+        half = {r.name: 0.5 * float(np.linalg.norm(np.asarray(r.q, float)[:-1] - np.asarray(last[r.name], float)[:-1]))
+                for r in self.robots}
         for i, a in enumerate(self.robots):
             for b in self.robots[i + 1:]:
-                d = robot_distance(a.kind, a.q, b.kind, b.q)
-                self.min_robot_distance = min(self.min_robot_distance, d)
-                if d <= 0:
+                self.min_robot_distance = min(self.min_robot_distance, robot_distance(a.kind, a.q, b.kind, b.q))
+                if robot_distance(a.kind, mid[a.name], b.kind, mid[b.name]) - half[a.name] - half[b.name] <= 0:
                     touching.add((a.name, b.name))
+        self._checked_at = {r.name: np.array(r.q, float) for r in self.robots}
         for contact in touching - self._touching:  # a new contact, not one that goes on
             self.collisions["robot_environment" if len(contact) == 1 else "robot_robot"] += 1
             self.events.append({"t": round(self.t, 2), "event": "collision", "robots": list(contact),
@@ -310,7 +315,6 @@ class Mission:
 
     def _publish(self) -> None:
         if self.visualizer is not None:
-            self._pose_all()
             self.problem.twin.diagram.ForcedPublish(self.context)
         if self.live:
             self.draw_map_view()
@@ -534,7 +538,7 @@ class Mission:
         while trajs:
             self.t += self.spec.step_s
             t0 = time.perf_counter()
-            stopped = []
+            stopped, finished = [], {}
             for name, traj in list(trajs.items()):
                 r = by_name[name]
                 q = np.asarray(traj.value(min(self.t, traj.end_time())), float)
@@ -553,12 +557,12 @@ class Mission:
                         self.events.append({"t": round(self.t, 2), "event": "gave-up-waiting", "robot": name})
                     continue
                 held.discard(name)
-                r.travelled += float(np.linalg.norm(q[:-1] - r.q[:-1]))
-                r.q = q
                 if self.t >= traj.end_time():
+                    finished[name] = traj
                     del trajs[name]
                     if name in braking:
                         stopped.append(name)
+            self._simulate({**trajs, **finished})  # a robot that just arrived follows its ending to the goal
             for name in stopped:  # at rest after braking: plan again
                 braking.discard(name)
                 replan(name)
@@ -700,9 +704,29 @@ class Mission:
                     self.cc.remove_species_of(t, alive)
                     self.cc.forget_incumbent_beyond(t, alive)
 
-    def _advance_idle(self, seconds: float) -> None:
-        """Time passes with nobody moving (turning on the spot is collision-free: the bodies are round)."""
-        self.t += seconds
+    def _simulate(self, trajs: dict) -> None:
+        """The fleet simulated up to self.t, the robots of `trajs` following them (the others stop where they
+        are): every robot's pose, and the distance it travelled, from the simulated state."""
+        for name, traj in trajs.items():
+            self.fleet.follow(name, traj)
+        poses = self.fleet.advance(self.t, moving=set(trajs))
+        for r in self.robots:
+            q = poses[r.name]
+            r.travelled += float(np.linalg.norm(q[:-1] - r.q[:-1]))
+            r.q = q
+
+    def _turn(self, turns: dict) -> None:
+        """Robots turn on the spot by `turns` (name -> rad) at their yaw rate; nobody else moves (turning is
+        collision-free: the bodies are round)."""
+        w = math.radians(self.spec.yaw_rate_deg)
+        trajs = {}
+        for name, delta in turns.items():
+            r = self._by_name[name]
+            dims = 2 if r.kind == "ground" else 3
+            trajs[name] = trapezoid_trajectory([r.q[:dims]], v_max=1.0, a_max=1.0, yaw_start=float(r.q[-1]),
+                                               yaw_goal=float(r.q[-1] + delta), yaw_rate_max=w, t0=self.t)
+        self.t = max([self.t] + [t.end_time() for t in trajs.values()])
+        self._simulate(trajs)
         self._inject_faults({})
 
     # --- the optimiser's side ------------------------------------------------------------------------------
@@ -838,9 +862,7 @@ class Mission:
         """Alg. step 0 of Sec. VI-B: all robots look around where they start, then one goes to s_v's position."""
         yaw_step = math.pi / 4
         for _ in range(8):
-            for r in self.robots:
-                r.q[-1] = (r.q[-1] + yaw_step) % (2 * math.pi)
-            self._advance_idle(yaw_step / math.radians(self.spec.yaw_rate_deg))
+            self._turn({r.name: yaw_step for r in self.robots if r.alive})
             self.capture()
             self._publish()
         p_WV = self.problem.X_WV[:3, 3]
@@ -866,8 +888,7 @@ class Mission:
                 if self.move({explorer.name: goal}):
                     self.log(f"  {explorer.name} could not reach it; mapping from where it stopped")
             for pan in (-0.4, 0.8, -0.4):  # a glance to each side and back
-                explorer.q[-1] = (explorer.q[-1] + pan) % (2 * math.pi)
-                self._advance_idle(abs(pan) / math.radians(self.spec.yaw_rate_deg))
+                self._turn({explorer.name: pan} if explorer.alive else {})
                 self.capture([explorer])
             if not explorer.alive or self.stop_reason == "sim-time":
                 break
@@ -989,6 +1010,7 @@ class Mission:
             "sim_time_s": self.t, "history": self.history, "seed": self.seed, "rounds": self.rounds,
             "travel_m": {r.name: round(r.travelled, 3) for r in self.robots},
             "collisions": dict(self.collisions), "min_robot_distance_m": self.min_robot_distance,
+            "tracking_error_m": self.fleet.tracking(),  # the simulated robots against their plans
             "emergency_stops": self.emergency_stops,
             "failed_robots": [r.name for r in self.robots if not r.alive],
             "map_stats": self.map.stats(), "map_quality": quality, "timings_s": self.timings.to_json(),

@@ -82,6 +82,16 @@ class Trajectory:
         t = min(max(float(t), self.start_time()), self.end_time())
         return self.polynomial.value(t).ravel()
 
+    def derivative(self, t: float, order: int = 1) -> np.ndarray:
+        """d^order q / dt^order at t (the velocity, order 1, or the acceleration, 2); 0 outside the motion."""
+        if self.polynomial is None or not self.start_time() <= t <= self.end_time():
+            return np.zeros(len(self.value(t)))
+        if not hasattr(self, "_derivatives"):
+            self._derivatives = {}
+        if order not in self._derivatives:
+            self._derivatives[order] = self.polynomial.derivative(order)
+        return self._derivatives[order].value(float(t)).ravel()
+
     def values(self, ts) -> np.ndarray:
         """q at each time of ts (N,) -> (N, nq), clamped like value()."""
         ts = np.clip(np.asarray(ts, dtype=float).ravel(), self.start_time(), self.end_time())

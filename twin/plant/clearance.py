@@ -1,93 +1,147 @@
-"""Is a robot pose collision-free? Drake's signed-distance queries against the environment's proximity geometry.
+"""Is a robot pose collision-free? Exact checks of the robots' own bodies against the true geometry (coal).
 
-Ground robots are checked at two heights of their body (a point at the radius + clearance height, plus a
-5 cm allowance for floors above z = 0, and one at the top of the body), aerial robots at their centre; the
-robots' own geometry is ignored. Scene meshes have no proximity geometry (Drake would use their convex hull),
-so they are checked by 64 rays of the required length from those points (Embree).
+Every environment geometry of the SceneGraph (perception and proximity roles; the robots' own left out) becomes
+a coal object: primitives as themselves, meshes as a bounding-volume hierarchy of their triangles, so a mesh is
+checked exactly and not as the convex hull Drake's point contact would use. A robot's body is its model's
+collision shape (`bodies.BODIES`): the ground robot's cylinder from FLOOR_TOLERANCE above z = 0 to its top, the
+aerial robot's sphere about its centre. A clearance c inflates the body by c (radius, and the cylinder's top).
+
+Limit: a mesh is a surface here, so a body wholly inside a closed mesh (inside a solid larger than itself) is not
+seen; every other overlap is, to coal's tolerance (about 1e-6 m).
 """
 from __future__ import annotations
 
 import numpy as np
 
-from .bodies import ROBOT_RADIUS
+from .bodies import BODIES, ROBOT_RADIUS
 from .diagram import Twin, pose_robots, robot_frame_ids
 
-GROUND_BODY_TOP = 0.5  # m, the top of the ground robot's collision cylinder
-FLOOR_TOLERANCE = 0.05  # m: a floor may stand this far above z = 0 (scanned scenes) and is not an obstacle
+# m: the ground robot's body starts this far above z = 0, what a real base clears (1-2 cm); anything lower (a
+# floor, a mat, a cable) is not an obstacle, and anything higher is
+FLOOR_TOLERANCE = 0.02
+
+
+def coal_geometry(shape):
+    """The coal geometry of a Drake shape in its own frame (a mesh: its triangles, non-convex)."""
+    import coal
+    from pydrake.geometry import Box, Capsule, Convex, Cylinder, Ellipsoid, HalfSpace, Mesh, Sphere
+    from .geometry import shape_triangles
+    if isinstance(shape, Box):
+        return coal.Box(shape.width(), shape.depth(), shape.height())
+    if isinstance(shape, Cylinder):
+        return coal.Cylinder(shape.radius(), shape.length())
+    if isinstance(shape, Sphere):
+        return coal.Sphere(shape.radius())
+    if isinstance(shape, Capsule):
+        return coal.Capsule(shape.radius(), shape.length())
+    if isinstance(shape, Ellipsoid):
+        return coal.Ellipsoid(shape.a(), shape.b(), shape.c())
+    if isinstance(shape, HalfSpace):
+        return coal.Halfspace(np.array([0.0, 0.0, 1.0]), 0.0)  # Drake's: z <= 0 in its frame
+    if isinstance(shape, (Mesh, Convex)):
+        V, F = shape_triangles(Mesh(shape.source(), shape.scale3()) if isinstance(shape, Convex) else shape)
+        if isinstance(shape, Convex):  # Drake's Convex is the mesh's hull
+            from scipy.spatial import ConvexHull
+            F = ConvexHull(V).simplices
+        bvh = coal.BVHModelOBBRSS()
+        bvh.beginModel(len(F), len(V))
+        bvh.addVertices(np.ascontiguousarray(V, float))
+        bvh.addTriangles(np.ascontiguousarray(F, np.int64))
+        bvh.endModel()
+        return bvh
+    raise ValueError(f"no exact collision check for a {type(shape).__name__}")
+
+
+def transform(R: np.ndarray, p: np.ndarray):
+    import coal
+    return coal.Transform3s(np.asarray(R, float), np.asarray(p, float))
+
+
+def environment_objects(query, robot_frames) -> list:
+    """coal CollisionObjects of every environment geometry (perception or proximity role, not on a robot's
+    frame), in the world frame; a shape given in both roles at the same pose counts once."""
+    import coal
+    from pydrake.geometry import GeometrySet, Role
+    inspector = query.inspector()
+    every = GeometrySet(inspector.GetAllGeometryIds())
+    seen, objects = set(), []
+    for role in (Role.kProximity, Role.kPerception):
+        for gid in inspector.GetGeometryIds(every, role):
+            if inspector.GetFrameId(gid) in robot_frames:
+                continue
+            shape, X_WG = inspector.GetShape(gid), query.GetPoseInWorld(gid)
+            key = (repr(shape), tuple(np.round(X_WG.GetAsMatrix4().ravel(), 9)))
+            if key in seen:
+                continue
+            seen.add(key)
+            objects.append(coal.CollisionObject(coal_geometry(shape), transform(X_WG.rotation().matrix(),
+                                                                                 X_WG.translation())))
+    return objects
+
+
+def body_shape(kind: str, inflate: float):
+    """The coal shape of a robot's collision body grown by `inflate` m (radius; the ground cylinder's top)."""
+    import coal
+    body = BODIES[kind]
+    if body.shape == "sphere":
+        return coal.Sphere(body.radius + inflate)
+    return coal.Cylinder(body.radius + inflate, body.height + inflate - FLOOR_TOLERANCE)
+
+
+def body_position(kind: str, params, inflate: float) -> np.ndarray:
+    """p_W of the body shape's centre for robot parameters (ground: x, y, yaw; aerial: x, y, z, yaw)."""
+    body = BODIES[kind]
+    if body.shape == "sphere":
+        return np.array([params[0], params[1], params[2]], float)
+    return np.array([params[0], params[1], 0.5 * (FLOOR_TOLERANCE + body.height + inflate)], float)
 
 
 class ClearanceChecker:
-    """free(kind, params) -> bool for the robots of a built twin (the context's robot poses do not matter)."""
+    """free(kind, params) -> bool for the robots of a built twin (the context's robot poses do not matter):
+    exact, the robots' bodies against every environment geometry (module docstring)."""
 
     def __init__(self, twin: Twin, clearance_by_kind: dict[str, float]):
+        import coal
         self.scene_graph = twin.scene_graph
         self.context = twin.diagram.CreateDefaultContext()
         pose_robots(twin, self.context, {})  # all parked: renders from here show the environment alone
         sg_context = self.scene_graph.GetMyContextFromRoot(self.context)
         self.query = self.scene_graph.get_query_output_port().Eval(sg_context)
-        inspector = self.query.inspector()
-        self.robot_frames = robot_frames = robot_frame_ids(twin)
-        self.robot_geometries = {g for f in robot_frames for g in inspector.GetGeometries(f)}
+        self.robot_frames = robot_frame_ids(twin)
         self.required = {k: ROBOT_RADIUS[k] + c for k, c in clearance_by_kind.items()}
-        self._mesh_rays = _mesh_ray_scene(self.query, robot_frames)
+        self._objects = environment_objects(self.query, self.robot_frames)  # the manager holds pointers to them
+        self._manager = coal.DynamicAABBTreeCollisionManager()
+        for o in self._objects:
+            self._manager.registerObject(o)
+        self._manager.setup()
+        self._bodies: dict[tuple[str, float], object] = {}
 
-    def distance(self, p_W: np.ndarray, threshold: float) -> float:
-        """Distance from p_W to the nearest environment geometry (capped at `threshold`)."""
-        best = threshold
-        for r in self.query.ComputeSignedDistanceToPoint(np.asarray(p_W, float), threshold):
-            if r.id_G not in self.robot_geometries:
-                best = min(best, r.distance)
-        return best
+    def _body(self, kind: str, params, inflate: float):
+        import coal
+        key = (kind, round(float(inflate), 9))
+        if key not in self._bodies:
+            self._bodies[key] = coal.CollisionObject(body_shape(kind, inflate), transform(np.eye(3), np.zeros(3)))
+        body = self._bodies[key]
+        body.setTransform(transform(np.eye(3), body_position(kind, params, inflate)))  # round bodies: yaw-free
+        body.computeAABB()
+        return body
 
     def free(self, kind: str, params, *, need: float | None = None) -> bool:
-        """Does the robot fit at `params` with its clearance (or with `need` m from its centre line, e.g. its
-        bare radius to test for contact)?"""
+        """Does the robot's body, grown to `need` m from its centre line (default: its radius + clearance; its
+        bare radius tests contact), touch no environment geometry at `params`?"""
+        import coal
         need = self.required[kind] if need is None else need
-        if kind == "ground":
-            x, y = params[0], params[1]
-            points = [(x, y, need + FLOOR_TOLERANCE), (x, y, max(need + FLOOR_TOLERANCE, GROUND_BODY_TOP))]
-        else:
-            points = [(params[0], params[1], params[2])]
-        if not all(self.distance(p, need + 0.05) >= need for p in points):
-            return False
-        return self._mesh_rays is None or not any(_mesh_within(self._mesh_rays, p, need) for p in points)
+        result = coal.CollisionCallBackDefault()
+        self._manager.collide(self._body(kind, params, need - ROBOT_RADIUS[kind]), result)
+        return not result.data.result.isCollision()
 
-
-def _sphere_directions(n: int = 64) -> np.ndarray:
-    """n nearly uniform unit vectors (Fibonacci sphere)."""
-    k = np.arange(n) + 0.5
-    phi = np.arccos(1 - 2 * k / n)
-    theta = np.pi * (1 + 5**0.5) * k
-    return np.column_stack([np.cos(theta) * np.sin(phi), np.sin(theta) * np.sin(phi), np.cos(phi)])
-
-
-DIRECTIONS = _sphere_directions()
-
-
-def _mesh_ray_scene(query, robot_frames):
-    """An Embree scene of the environment's perception meshes (they have no proximity geometry), or None."""
-    from pydrake.geometry import GeometrySet, Mesh, Role
-    from ..placement.visibility import ray_scene
-    from .geometry import shape_triangles
-    inspector = query.inspector()
-    Vs, Fs, n = [], [], 0
-    for gid in inspector.GetGeometryIds(GeometrySet(inspector.GetAllGeometryIds()), Role.kPerception):
-        shape = inspector.GetShape(gid)
-        if inspector.GetFrameId(gid) in robot_frames or not isinstance(shape, Mesh):
-            continue
-        if inspector.GetProximityProperties(gid) is not None:
-            continue
-        V, F = shape_triangles(shape)
-        X = query.GetPoseInWorld(gid)
-        Vs.append(V @ X.rotation().matrix().T + X.translation())
-        Fs.append(F + n)
-        n += len(V)
-    return ray_scene(np.vstack(Vs), np.vstack(Fs)) if Vs else None
-
-
-def _mesh_within(scene, p_W, radius: float) -> bool:
-    """Does any of 64 rays from p_W hit a mesh triangle closer than `radius`?"""
-    o = np.broadcast_to(np.asarray(p_W, np.float32), DIRECTIONS.shape)
-    hit = scene.run(np.ascontiguousarray(o), np.ascontiguousarray(DIRECTIONS * radius, np.float32),
-                    dists=np.ones(len(o), np.float32), query="OCCLUDED")
-    return bool((np.asarray(hit) != -1).any())
+    def swept_free(self, kind: str, a, b, *, need: float | None = None) -> bool:
+        """`free` on the whole straight move from `a` to `b`: the body at the midpoint grown by half the move
+        contains the body at every point of the way (the bodies are round, so yaw does not matter). Nothing is
+        missed; a contact may be reported up to half the move early."""
+        a, b = np.asarray(a, float), np.asarray(b, float)
+        d = 3 if BODIES[kind].shape == "sphere" else 2
+        mid = a.copy()
+        mid[:d] = 0.5 * (a[:d] + b[:d])
+        need = self.required[kind] if need is None else need
+        return self.free(kind, mid, need=need + 0.5 * float(np.linalg.norm(b[:d] - a[:d])))

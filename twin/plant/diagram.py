@@ -1,7 +1,9 @@
 """Scenario -> one Drake diagram: MultibodyPlant + SceneGraph, the environment, the robots, their RgbdSensors.
 
 `build_twin` reads like a recipe (drake/examples/hardware_sim): plant and scene graph, environment models,
-robots with their joints, finalize, renderer, sensors, optional Meshcat, build. No LCM anywhere.
+robots with their joints, finalize, the fleet's tracking controller, renderer, sensors, optional Meshcat, build.
+No LCM anywhere. A Simulator advances the diagram (the closed loop's fleet, `motion/tracking.py`); everywhere
+else the robots are posed kinematically (`pose_robots`) and nothing integrates.
 """
 from __future__ import annotations
 
@@ -26,6 +28,10 @@ from .bodies import MODELS_DIR, ROBOT_RADIUS
 RENDERER = "twin_vtk"
 # Drake's camera frame C (+z forward, +x right, +y down) in a robot body frame B (+x forward, +z up).
 R_BC_LEVEL = RotationMatrix(np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]]))
+# The plant's discrete step: 100 Hz, ten times the robots' loop bandwidth (motion/tracking.py, OMEGA)
+PLANT_TIME_STEP = 0.01  # s
+# Meshcat's publish period while a Simulator advances (the recording, replay.html, keeps each publish)
+PUBLISH_PERIOD = 0.1  # s
 ROBOT_MODELS = {"ground": "package://twin_models/robots/ground_robot.sdf",
                 "aerial": "package://twin_models/robots/aerial_robot.sdf"}
 
@@ -87,6 +93,7 @@ class Twin:
     environment_instances: list = field(default_factory=list)
     meshcat: object = None
     visualizer: object = None  # the MeshcatVisualizer, when built with Meshcat (its recordings: replay.html)
+    controller: object = None  # the fleet's FleetController (motion/tracking.py)
 
     def robot(self, name: str) -> Robot:
         return next(r for r in self.robots if r.name == name)
@@ -227,8 +234,8 @@ def build_twin(scenario, *, meshcat=None, file=None, sensor_max_width: int | Non
     """The whole scenario as one diagram. `file` names the scenario in errors."""
     file = file or scenario.source_path
     builder = DiagramBuilder()
-    # 1. plant and scene graph (continuous: robots are moved kinematically)
-    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
+    # 1. plant and scene graph (discrete, for the simulated fleet)
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=PLANT_TIME_STEP)
     parser = Parser(plant)
     parser.package_map().AddPackageXml(str(MODELS_DIR / "package.xml"))
     # 2. environment
@@ -236,11 +243,20 @@ def build_twin(scenario, *, meshcat=None, file=None, sensor_max_width: int | Non
     # 3. robots
     bodies = [(name, spec, _add_robot(plant, parser, spec, name)) for name, spec in robot_names(scenario)]
     plant.Finalize()
-    # 4. renderer: a world "sun" and a dim headlight (VTK's default headlight alone leaves grazing floors black)
+    # 4. the fleet's controller, on the plant's state; the robots pass through geometry (no contact forces):
+    # the exact collision check (plant/clearance.py) counts what a real robot would have hit
+    from ..motion.tracking import FleetController, tracking_limits
+    kinds = {name: spec.type for name, spec, _ in bodies}
+    controller = builder.AddSystem(FleetController(plant, list(kinds.items()), tracking_limits(scenario.mission, kinds)))
+    controller.set_name("fleet_controller")
+    builder.Connect(plant.get_state_output_port(), controller.get_input_port(0))
+    builder.Connect(controller.get_output_port(0), plant.get_applied_generalized_force_input_port())
+    _exclude_robot_contact(plant, scene_graph, [name for name, _, _ in bodies])
+    # 5. renderer: a world "sun" and a dim headlight (VTK's default headlight alone leaves grazing floors black)
     lights = [LightParameter(type="directional", frame="world", direction=[0.3, 0.2, -1.0], intensity=0.9),
               LightParameter(type="directional", frame="camera", direction=[0, 0, 1], intensity=0.4)]
     scene_graph.AddRenderer(RENDERER, MakeRenderEngineVtk(RenderEngineVtkParams(lights=lights)))
-    # 5. one RgbdSensor per robot, on its body
+    # 6. one RgbdSensor per robot, on its body
     robots = []
     for name, spec, body in bodies:
         camera = camera_from_spec(spec.camera)
@@ -252,13 +268,24 @@ def build_twin(scenario, *, meshcat=None, file=None, sensor_max_width: int | Non
         builder.ExportOutput(sensor.color_image_output_port(), f"{name}_rgb")
         builder.ExportOutput(sensor.depth_image_32F_output_port(), f"{name}_depth")
         robots.append(Robot(name, spec, body, sensor, X_BC, camera))
-    # 6. visualisation, only when asked
+    # 7. visualisation, only when asked
     visualizer = None
     if meshcat is not None:
-        from pydrake.geometry import MeshcatVisualizer
-        visualizer = MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat)
+        from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams
+        visualizer = MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat,
+                                                    MeshcatVisualizerParams(publish_period=PUBLISH_PERIOD))
     diagram = builder.Build()
-    return Twin(diagram, plant, scene_graph, robots, env, meshcat, visualizer)
+    return Twin(diagram, plant, scene_graph, robots, env, meshcat, visualizer, controller)
+
+
+def _exclude_robot_contact(plant, scene_graph, names) -> None:
+    """No contact between a robot's geometry and anything (the robots are driven, not pushed)."""
+    from pydrake.geometry import CollisionFilterDeclaration, GeometrySet
+    inspector = scene_graph.model_inspector()
+    robot = GeometrySet([g for name in names for i in plant.GetBodyIndices(plant.GetModelInstanceByName(name))
+                         for g in inspector.GetGeometries(plant.GetBodyFrameIdOrThrow(plant.get_body(i).index()))])
+    everything = GeometrySet(inspector.GetAllGeometryIds())
+    scene_graph.collision_filter_manager().Apply(CollisionFilterDeclaration().ExcludeBetween(robot, everything))
 
 
 def set_robot_pose(twin: Twin, plant_context, robot: Robot, params) -> None:
