@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: setup demo test bench clean
+.PHONY: setup demo test bench soak clean
 
 setup: $(STAMP)
 
@@ -35,6 +35,9 @@ test: setup
 
 bench: setup
 	$(PY) bench/run.py
+
+soak: setup
+	$(PY) bench/soak.py --out runs/soak --jobs 2
 
 clean:
 	rm -rf $(VENV) runs .pytest_cache

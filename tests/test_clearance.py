@@ -55,6 +55,8 @@ def test_a_low_brick_under_the_robots_body_is_an_obstacle(height):
     assert c.free("ground", [0.35, 0.0, 0.0], need=R) and not c.free("ground", [0.35, 0.0, 0.0])
     assert c.free("ground", [0.45, 0.0, 0.0])
     assert gap_is(c, "ground", [0.35, 0.0, 0.0], 0.05)
+    assert c.clearance("ground", [0.35, 0.0, 0.0]) == pytest.approx(0.05, abs=0.002)
+    assert c.clearance("ground", [0.25, 0.0, 0.0]) == 0.0 and c.clearance("ground", [1.5, -1.0, 0.0]) == 0.5
 
 
 def test_nothing_under_the_floor_tolerance_is_an_obstacle():

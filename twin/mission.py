@@ -220,6 +220,7 @@ class Mission:
         self.collisions = {"robot_environment": 0, "robot_robot": 0}
         self._touching: set = set()
         self._checked_at: dict = {}  # each robot's pose at the last collision check
+        self.min_clearance: dict = {}  # each robot's least distance to the true geometry (capped at 0.5 m)
         self.min_robot_distance = math.inf
         self.emergency_stops = 0  # stops not time-parameterised (the guard, or a block too near to brake for)
         self.rounds: list[dict] = []
@@ -298,6 +299,9 @@ class Mission:
         for r in self.robots:  # the bodies, on the true geometry
             if not self.problem.checker.swept_free(r.kind, last[r.name], r.q, need=ROBOT_RADIUS[r.kind]):
                 touching.add((r.name,))
+            if r.alive:
+                self.min_clearance[r.name] = min(self.min_clearance.get(r.name, math.inf),
+                                                 self.problem.checker.clearance(r.kind, r.q))
         mid = {r.name: (np.asarray(last[r.name], float) + np.asarray(r.q, float)) / 2 for r in self.robots}
         half = {r.name: 0.5 * float(np.linalg.norm(np.asarray(r.q, float)[:-1] - np.asarray(last[r.name], float)[:-1]))
                 for r in self.robots}
@@ -541,8 +545,16 @@ class Mission:
             stopped, finished = [], {}
             for name, traj in list(trajs.items()):
                 r = by_name[name]
+                standing = [o for o in self.robots if o.name not in trajs]
+                if name not in braking and name not in held and \
+                        self._bump_ahead(r, traj, self.t - self.spec.step_s, standing):
+                    # the guard: another robot is where this one could no longer stop short of it; it brakes
+                    # along its path (a_max) and, at rest, plans again around the robots standing then
+                    traj = trajs[name] = braking_trajectory(traj, self.t - self.spec.step_s, self.spec.acceleration)
+                    braking.add(name)
+                    self.events.append({"t": round(self.t, 2), "event": "guard-brake", "robot": name})
                 q = np.asarray(traj.value(min(self.t, traj.end_time())), float)
-                if self._would_bump(r, q):  # the reactive guard: wait here, the trajectory slides in time
+                if self._would_bump(r, q):  # the last resort: wait here, the trajectory slides in time
                     if name not in held:
                         held.add(name)
                         dq = traj.value(self.t - self.spec.step_s) - traj.value(self.t - 2 * self.spec.step_s)
@@ -657,6 +669,23 @@ class Mission:
         Q = traj.values(np.arange(traj.start_time(), traj.end_time() + 0.2, 0.2))
         return tuple(o for o in robots
                      if robot_distances(kind, Q, o.kind, o.q[None]).min() < self.spec.robot_margin)
+
+    def _bump_ahead(self, r: FleetRobot, traj, t: float, standing) -> bool:
+        """Would r, going on along `traj` from t for as long as braking takes (v / a_max, and a step to see it),
+        come within `_would_bump`'s distance of one of the `standing` robots? (The schedule keeps it from the
+        moving ones.)"""
+        v = float(np.linalg.norm(traj.derivative(t, 1)[:-1]))
+        if v < 1e-6:
+            return False
+        horizon = v / self.spec.acceleration + 2 * self.spec.step_s
+        Q = traj.values(np.arange(t, t + horizon, self.spec.step_s) + self.spec.step_s)
+        guard = 0.5 * self.spec.robot_margin
+        for o in standing:
+            if o is not r:
+                d = robot_distances(r.kind, Q, o.kind, o.q[None])
+                if d.min() < guard and d.min() < robot_distance(r.kind, r.q, o.kind, o.q) - 1e-9:
+                    return True
+        return False
 
     def _would_bump(self, r: FleetRobot, q: np.ndarray) -> bool:
         """Would this step bring robot r closer than half the robot margin to another robot (and closer than it
@@ -1011,6 +1040,7 @@ class Mission:
             "travel_m": {r.name: round(r.travelled, 3) for r in self.robots},
             "collisions": dict(self.collisions), "min_robot_distance_m": self.min_robot_distance,
             "tracking_error_m": self.fleet.tracking(),  # the simulated robots against their plans
+            "min_clearance_m": {n: round(c, 4) for n, c in self.min_clearance.items()},
             "emergency_stops": self.emergency_stops,
             "failed_robots": [r.name for r in self.robots if not r.alive],
             "map_stats": self.map.stats(), "map_quality": quality, "timings_s": self.timings.to_json(),

@@ -135,6 +135,20 @@ class ClearanceChecker:
         self._manager.collide(self._body(kind, params, need - ROBOT_RADIUS[kind]), result)
         return not result.data.result.isCollision()
 
+    def clearance(self, kind: str, params, *, cap: float = 0.5, tol: float = 0.002) -> float:
+        """How far the robot's bare body at `params` is from the environment, to `tol` (bisection on `free`;
+        the body grows sideways and up, never into the floor), at most `cap`; 0 when it touches."""
+        r = ROBOT_RADIUS[kind]
+        if self.free(kind, params, need=r + cap):
+            return cap
+        lo, hi = 0.0, cap
+        if not self.free(kind, params, need=r):
+            return 0.0
+        while hi - lo > tol:
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if self.free(kind, params, need=r + mid) else (lo, mid)
+        return lo
+
     def swept_free(self, kind: str, a, b, *, need: float | None = None) -> bool:
         """`free` on the whole straight move from `a` to `b`: the body at the midpoint grown by half the move
         contains the body at every point of the way (the bodies are round, so yaw does not matter). Nothing is
