@@ -29,24 +29,22 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 from scipy.spatial import cKDTree
 
-from .motion.deconflict import prioritised_schedule, robot_distance, robot_distances
-from .motion.planner import MapWorld, plan_path
-from .motion.tracking import SimulatedFleet
-from .motion.trajectory import braking_trajectory, trapezoid_trajectory
-from .perception.cloud import depth_image_to_cloud_W
-from .perception.lidar import planar_scan_W
-from .perception.octomap_map import OccupancyMap
-from .perception.quality import map_quality
-from .pipeline import VALIDATION, cc_config, combination_of, npde_on, refined
-from .pipeline3d import KeepApart, Problem3D, out_of_sample_npde3d, robot_start
-from .placement.camera import pixel_density
-from .placement.cc import CooperativeCMA, StopCriteria
-from .placement.cost import NPDEEvaluator, Region, uniform_required_density
-from .placement.region3d import RegionError, in_box, sample_seen_surface, sample_surfaces_in_box
-from .placement.result import PlacedSensor, score_layout
-from .placement.species import RobotCamera
-from .placement.visibility import EmbreeVisibility, ray_scene
-from .plant.bodies import ROBOT_RADIUS
+from ..motion.deconflict import prioritised_schedule, robot_distance, robot_distances
+from ..motion.planner import MapWorld, plan_path
+from ..motion.trajectory import braking_trajectory, trapezoid_trajectory
+from ..perception.octomap_map import OccupancyMap
+from ..perception.quality import map_quality
+from ..pipeline import VALIDATION, cc_config, combination_of, npde_on, refined
+from ..pipeline3d import KeepApart, Problem3D, out_of_sample_npde3d, robot_start
+from ..placement.camera import pixel_density
+from ..placement.cc import CooperativeCMA, StopCriteria
+from ..placement.cost import NPDEEvaluator, Region, uniform_required_density
+from ..placement.region3d import RegionError, in_box, sample_seen_surface, sample_surfaces_in_box
+from ..placement.result import PlacedSensor, score_layout
+from ..placement.species import RobotCamera
+from ..placement.visibility import EmbreeVisibility, ray_scene
+from ..plant.bodies import ROBOT_RADIUS
+from .world import FleetRobot, Timings, World
 
 import logging  # noqa: E402
 
@@ -59,31 +57,6 @@ BLOCKED_RADIUS = 0.3  # m: an unreachable goal makes poses of that type this clo
 
 class MissionError(RuntimeError):
     """The mission cannot go on (e.g. the virtual camera sees no mapped surface); the run still writes out."""
-
-
-@dataclass
-class FleetRobot:
-    """A robot's state in the mission: where it is, whether it still works, how far it went."""
-
-    name: str
-    kind: str
-    spec: object
-    robot: object  # the plant's Robot (its sensor, X_BC, camera)
-    q: np.ndarray  # ground (x, y, yaw), aerial (x, y, z, yaw)
-    alive: bool = True
-    travelled: float = 0.0
-    goal: np.ndarray | None = None
-
-
-@dataclass
-class Timings:
-    optimise: float = 0.0
-    plan: float = 0.0
-    simulate: float = 0.0  # rendering the sensors and stepping the robots
-    map: float = 0.0  # noise, clouds, OctoMap insertion, the map's geometry
-
-    def to_json(self) -> dict:
-        return {k: round(v, 3) for k, v in self.__dict__.items()}
 
 
 @dataclass
@@ -108,19 +81,6 @@ def parse_failures(texts) -> list[tuple[str, float]]:
         except ValueError:
             raise ValueError(f"--fail {text!r}: expected ROBOT@SECONDS, e.g. aerial_0@30") from None
     return out
-
-
-def self_filter(p_WP: np.ndarray, robots: list[FleetRobot], margin: float = 0.1) -> np.ndarray:
-    """Drops the points that fall on the fleet's own bodies (the fleet knows where its robots are)."""
-    keep = np.ones(len(p_WP), bool)
-    for r in robots:
-        radius = ROBOT_RADIUS[r.kind] + margin
-        if r.kind == "ground":
-            near = (np.linalg.norm(p_WP[:, :2] - r.q[:2], axis=1) < radius) & (p_WP[:, 2] < 0.5 + margin)
-        else:
-            near = np.linalg.norm(p_WP - r.q[:3], axis=1) < radius
-        keep &= ~near
-    return p_WP[keep]
 
 
 def map_region(occ_map: OccupancyMap, problem: Problem3D, rng: np.random.Generator
@@ -198,34 +158,25 @@ class Mission:
         self.failures = sorted(failures, key=lambda f: f[1])
         self.log = log or (lambda *_: None)
         twin = problem.twin
-        self._world_scene = problem.scene  # the true scene, for simulating the laser scanners
         self.robots = []
         for r in twin.robots:
             q = robot_start(problem, r)
             if q is None:
                 raise MissionError(f"robot {r.name} has no start pose: an unknown-map run needs fleet[].starts")
             self.robots.append(FleetRobot(r.name, r.type, r.spec, r, np.asarray(q, float)))
-        # the fleet is simulated: one Simulator over the twin's diagram, its context what the sensors see
-        self.fleet = SimulatedFleet(twin, {r.name: r.q for r in self.robots})
-        self.context = self.fleet.context
         self._home = {r.name: r.q.copy() for r in self.robots}  # the starts: free, and apart from each other
         self._by_name = {r.name: r for r in self.robots}
         names = {r.name for r in self.robots}
         for name, _ in self.failures:
             if name not in names:
                 raise ValueError(f"--fail {name}: no such robot (fleet: {', '.join(sorted(names))})")
-        self.t = 0.0
         self.t_wall0 = time.perf_counter()
         self.timings = Timings()
-        self.collisions = {"robot_environment": 0, "robot_robot": 0}
-        self._touching: set = set()
-        self._checked_at: dict = {}  # each robot's pose at the last collision check
-        self.min_clearance: dict = {}  # each robot's least distance to the true geometry (capped at 0.5 m)
-        self.min_robot_distance = math.inf
+        self.events: list[dict] = []
+        self.world = World(problem, self.robots, rng=self.rng, events=self.events, timings=self.timings)
         self.emergency_stops = 0  # stops not time-parameterised (the guard, or a block too near to brake for)
         self.rounds: list[dict] = []
         self.history: list[list[float]] = []
-        self.events: list[dict] = []
         self.evaluations = 0
         self.blocked: dict[str, list[np.ndarray]] = {}  # kind -> unreachable goal positions
         self.no_path: set[str] = set()  # robots of the current move for which no path was found
@@ -249,6 +200,15 @@ class Mission:
         if self.visualizer is not None:
             self.visualizer.StartRecording()
 
+    @property
+    def t(self) -> float:
+        """Simulated time, the world's clock."""
+        return self.world.t
+
+    @t.setter
+    def t(self, value: float) -> None:
+        self.world.t = value
+
     # --- the world's side: sensors and collisions -------------------------------------------------------
     def _max_range(self) -> float:
         return max(r.camera.range[1] for r in self.scenario.fleet)
@@ -257,76 +217,21 @@ class Mission:
         return next(t for t in self.problem.types if t.spec is r.spec)
 
     def capture(self, robots=None) -> None:
-        """Every working robot's depth image -> Kinect noise -> world cloud -> OctoMap (free space by rays), and
-        each working ground robot's planar laser scan (`mission.lidar_height`)."""
-        t0 = time.perf_counter()
-        clouds = []
-        for r in robots or self.robots:
-            if not r.alive:
-                continue  # a failed robot's sensor is dark
-            img = self.problem.twin.diagram.GetOutputPort(f"{r.name}_depth").Eval(self.context)
-            depth = np.array(img.data, dtype=float)[:, :, 0]
-            intr = r.robot.sensor.default_depth_render_camera().core().intrinsics()
-            clouds.append((r, depth, intr))
-        t1 = time.perf_counter()
-        h = self.spec.lidar_height
-        for r in robots or self.robots:  # the ground robots' planar laser scanners
-            if r.alive and r.kind == "ground" and h is not None:
-                p_WL = np.array([r.q[0], r.q[1], h])
-                scan = planar_scan_W(self._world_scene, p_WL, float(r.q[-1]),
-                                     rng=self.rng if self.spec.depth_noise else None)
-                if len(scan):
-                    self.map.insert_cloud(scan, p_WL)
-        for r, depth, intr in clouds:
-            X_WC = self._type_of(r).X_WC(r.q)
-            # Kinect noise on the sampled pixels only (same distribution as noising the image, 50x cheaper)
-            cloud = depth_image_to_cloud_W(depth, intr.focal_x(), intr.focal_y(), intr.center_x(),
-                                           intr.center_y(), X_WC, rng=self.rng if self.spec.depth_noise else None)
-            cloud = self_filter(cloud, self.robots)
-            if len(cloud):
-                self.map.insert_cloud(cloud, X_WC[:3, 3])
-        self.timings.simulate += t1 - t0
-        self.timings.map += time.perf_counter() - t1
-
-    def _check_collisions(self) -> None:
-        """Against the true geometry, exactly, over each robot's move since the last check (taken straight: at
-        most speed x step_s on a smooth trajectory): each robot's body with the environment (`swept_free`), and
-        every pair of robots, their distance at the moves' midpoints less half of each move. Nothing is missed,
-        and a contact may be counted up to half a move (≤ 2.5 cm at 0.5 m/s and 0.1 s) early."""
-        touching = set()
-        by_name = self._by_name
-        last = {r.name: self._checked_at.get(r.name, r.q) for r in self.robots}
-        for r in self.robots:  # the bodies, on the true geometry
-            if not self.problem.checker.swept_free(r.kind, last[r.name], r.q, need=ROBOT_RADIUS[r.kind]):
-                touching.add((r.name,))
-            if r.alive:
-                self.min_clearance[r.name] = min(self.min_clearance.get(r.name, math.inf),
-                                                 self.problem.checker.clearance(r.kind, r.q))
-        mid = {r.name: (np.asarray(last[r.name], float) + np.asarray(r.q, float)) / 2 for r in self.robots}
-        half = {r.name: 0.5 * float(np.linalg.norm(np.asarray(r.q, float)[:-1] - np.asarray(last[r.name], float)[:-1]))
-                for r in self.robots}
-        for i, a in enumerate(self.robots):
-            for b in self.robots[i + 1:]:
-                self.min_robot_distance = min(self.min_robot_distance, robot_distance(a.kind, a.q, b.kind, b.q))
-                if robot_distance(a.kind, mid[a.name], b.kind, mid[b.name]) - half[a.name] - half[b.name] <= 0:
-                    touching.add((a.name, b.name))
-        self._checked_at = {r.name: np.array(r.q, float) for r in self.robots}
-        for contact in touching - self._touching:  # a new contact, not one that goes on
-            self.collisions["robot_environment" if len(contact) == 1 else "robot_robot"] += 1
-            self.events.append({"t": round(self.t, 2), "event": "collision", "robots": list(contact),
-                                "poses": [[round(float(v), 3) for v in by_name[n].q] for n in contact]})
-        self._touching = touching
+        """What the working robots measure now (`World.capture`) into the OctoMap (free space by rays)."""
+        t0, rendering = time.perf_counter(), self.timings.simulate
+        for points_W, origin_W in self.world.capture(robots, X_WC_of=lambda r: self._type_of(r).X_WC(r.q)):
+            self.map.insert_cloud(points_W, origin_W)
+        self.timings.map += time.perf_counter() - t0 - (self.timings.simulate - rendering)
 
     def _publish(self) -> None:
-        if self.visualizer is not None:
-            self.problem.twin.diagram.ForcedPublish(self.context)
+        self.world.publish()
         if self.live:
             self.draw_map_view()
 
     def draw_map_view(self) -> None:
         """Meshcat: the map's voxels (inside the region coloured as in Fig. 6, others grey), every working
         robot's frustum and the NPDE on the map."""
-        from .plant.view import COLOURS, GREY, draw_frusta, draw_map, show_npde
+        from ..plant.view import COLOURS, GREY, draw_frusta, draw_map, show_npde
         centres = self.map.occupied_centers()
         rgb = np.tile(GREY, (len(centres), 1))
         if self._classes is not None and len(centres):
@@ -343,7 +248,7 @@ class Mission:
                                    for r in self.robots if r.alive])
         show_npde(self.meshcat, self._npde_map)
     # --- motion --------------------------------------------------------------------------------------------
-    def world(self, static: tuple = ()) -> MapWorld:
+    def planning_world(self, static: tuple = ()) -> MapWorld:
         """The planning world of the current map revision, with the bodies of the `static` robots (those that
         do not move now) as obstacles; rebuilt only when either changed."""
         key = (self.map.revision, tuple((r.name, tuple(np.round(r.q[:3], 3))) for r in static))
@@ -375,7 +280,7 @@ class Mission:
     def _plan(self, r: FleetRobot, goal: np.ndarray, static: tuple = (), *, samples_factor: int = 1):
         t0 = time.perf_counter()
         dims = 2 if r.kind == "ground" else 3
-        world = self.world(static)
+        world = self.planning_world(static)
         # the PRM's batch limit ends a search, not the clock: a timeout would make runs depend on the load
         path = plan_path(world, r.kind, r.q[:dims], goal[:dims], clearance=r.spec.clearance, rng=self.rng,
                          z_bounds=None if r.kind == "ground" else r.spec.z_bounds, timeout_s=1e9,
@@ -574,12 +479,12 @@ class Mission:
                     del trajs[name]
                     if name in braking:
                         stopped.append(name)
-            self._simulate({**trajs, **finished})  # a robot that just arrived follows its ending to the goal
+            self.world.simulate({**trajs, **finished})  # a robot that just arrived follows its ending to the goal
             for name in stopped:  # at rest after braking: plan again
                 braking.discard(name)
                 replan(name)
             self._inject_faults(trajs)
-            self._check_collisions()
+            self.world.check_collisions()
             self.timings.simulate += time.perf_counter() - t0
             if self.t >= next_capture - 1e-9:
                 next_capture += self.spec.capture_period_s
@@ -733,29 +638,8 @@ class Mission:
                     self.cc.remove_species_of(t, alive)
                     self.cc.forget_incumbent_beyond(t, alive)
 
-    def _simulate(self, trajs: dict) -> None:
-        """The fleet simulated up to self.t, the robots of `trajs` following them (the others stop where they
-        are): every robot's pose, and the distance it travelled, from the simulated state."""
-        for name, traj in trajs.items():
-            self.fleet.follow(name, traj)
-        poses = self.fleet.advance(self.t, moving=set(trajs))
-        for r in self.robots:
-            q = poses[r.name]
-            r.travelled += float(np.linalg.norm(q[:-1] - r.q[:-1]))
-            r.q = q
-
     def _turn(self, turns: dict) -> None:
-        """Robots turn on the spot by `turns` (name -> rad) at their yaw rate; nobody else moves (turning is
-        collision-free: the bodies are round)."""
-        w = math.radians(self.spec.yaw_rate_deg)
-        trajs = {}
-        for name, delta in turns.items():
-            r = self._by_name[name]
-            dims = 2 if r.kind == "ground" else 3
-            trajs[name] = trapezoid_trajectory([r.q[:dims]], v_max=1.0, a_max=1.0, yaw_start=float(r.q[-1]),
-                                               yaw_goal=float(r.q[-1] + delta), yaw_rate_max=w, t0=self.t)
-        self.t = max([self.t] + [t.end_time() for t in trajs.values()])
-        self._simulate(trajs)
+        self.world.turn(turns, math.radians(self.spec.yaw_rate_deg))
         self._inject_faults({})
 
     # --- the optimiser's side ------------------------------------------------------------------------------
@@ -767,7 +651,7 @@ class Mission:
         for r in self.robots:  # a failed robot is an obstacle where it stopped (as the planner sees it)
             if not r.alive and robot_distance(kind, q, r.kind, r.q) < self._keep_off(kind):
                 return False
-        return self.world().free(kind, q)
+        return self.planning_world().free(kind, q)
 
     def _clearance(self, kind: str) -> float:
         return self._apart_rule.clearance[kind]  # the largest of that kind's fleet entries
@@ -880,7 +764,7 @@ class Mission:
         return score_layout(evaluator, [s for _, s in placed]), placed
 
     def _remember_classes(self, mp: MapProblem, placed) -> None:
-        from .figures import coverage_classes
+        from ..figures import coverage_classes
         densities = [mp.evaluator.density(s.as_sensor()) for _, s in placed]
         combined = mp.evaluator.combined(densities) if densities else np.zeros(mp.region.size)
         self._classes = (mp.region.points_W, coverage_classes(mp.region.required, combined))
@@ -938,7 +822,7 @@ class Mission:
             z = p_WV[2] + (ahead - back) * z_V[2] / max(np.linalg.norm(z_V[:2]), 1e-9)
             params = np.array([xy[0], xy[1], yaw]) if t.kind == "ground" else np.array([xy[0], xy[1], z, yaw])
             params = np.clip(params, t.lower, t.upper)
-            if self.world().free(t.kind, params):
+            if self.planning_world().free(t.kind, params):
                 return params
         return None
 
@@ -1038,9 +922,7 @@ class Mission:
             "evaluations": self.evaluations, "wall_time_s": time.perf_counter() - self.t_wall0,
             "sim_time_s": self.t, "history": self.history, "seed": self.seed, "rounds": self.rounds,
             "travel_m": {r.name: round(r.travelled, 3) for r in self.robots},
-            "collisions": dict(self.collisions), "min_robot_distance_m": self.min_robot_distance,
-            "tracking_error_m": self.fleet.tracking(),  # the simulated robots against their plans
-            "min_clearance_m": {n: round(c, 4) for n, c in self.min_clearance.items()},
+            **self.world.record(),
             "emergency_stops": self.emergency_stops,
             "failed_robots": [r.name for r in self.robots if not r.alive],
             "map_stats": self.map.stats(), "map_quality": quality, "timings_s": self.timings.to_json(),
@@ -1065,8 +947,8 @@ def write_mission_outputs(mission: Mission, out) -> dict:
     scene.html (the final state) and replay.html (the whole mission), keeping whatever is already written."""
     from pathlib import Path
 
-    from .pipeline import write_json
-    from .pipeline3d import write_pictures
+    from ..pipeline import write_json
+    from ..pipeline3d import write_pictures
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     rec = mission.record()
@@ -1076,7 +958,7 @@ def write_mission_outputs(mission: Mission, out) -> dict:
     assigned = dict(placed)
     view = None
     if mission.meshcat is not None:
-        from .plant.view import TwinView
+        from ..plant.view import TwinView
         view = TwinView(mission.problem, mission.meshcat)
     if mission.meshcat is not None:
         mission.draw_map_view()  # the final map, coloured, in scene.html and replay.html
