@@ -6,7 +6,7 @@ interrupted soak resumes). It prints, per scene and over all runs: collisions (b
 simulated state, `plant/clearance.py`), emergency stops, the distribution of each robot's least clearance to
 the true geometry, the worst tracking error, and for the fault runs whether they completed and the NPDE.
 
-    python bench/soak.py [--out runs/soak] [--jobs 2] [--quick]
+    python bench/soak.py [--out runs/soak] [--jobs 2] [--quick] [--scenes museum car_door_room ...]
 """
 from __future__ import annotations
 
@@ -82,10 +82,11 @@ def main() -> None:
     ap.add_argument("--out", default=str(ROOT / "runs" / "soak"))
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--quick", action="store_true", help="one run per scene and one fault run (a smoke test)")
+    ap.add_argument("--scenes", nargs="*", default=list(SOAK), help=f"a subset of {', '.join(SOAK)}")
     a = ap.parse_args()
     out = Path(a.out)
-    soak = {k: 1 for k in SOAK} if a.quick else SOAK
-    faults = FAULTS[:1] if a.quick else FAULTS
+    soak = {k: 1 if a.quick else n for k, n in SOAK.items() if k in a.scenes}
+    faults = [f for f in FAULTS if f[0] in a.scenes][:1 if a.quick else None]
     jobs = [SoakJob(str(ROOT / "scenarios" / f"{scene}.yaml"), "unknown", s) for scene, n in soak.items()
             for s in range(n)]
     fault_jobs = [SoakJob(str(ROOT / "scenarios" / f"{scene}.yaml"), "unknown", s, failures=f)

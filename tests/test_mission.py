@@ -172,3 +172,27 @@ def test_bad_mission_arguments_give_one_line_and_status_2(tmp_path, capsys, argv
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and expected in err, err
     assert not (out / "result.json").exists()
+
+
+def test_the_guard_sees_a_standing_robot_within_braking_distance_ahead_and_no_other():
+    from types import SimpleNamespace
+    from twin.mission.motion import FleetMotion
+    from twin.motion.trajectory import trapezoid_trajectory
+    from twin.plant.bodies import ROBOT_RADIUS
+    motion = FleetMotion.__new__(FleetMotion)  # the guard needs only the mission's limits
+    motion.spec = SimpleNamespace(acceleration=0.5, step_s=0.1, robot_margin=0.15)
+    a = FleetRobot("a", "ground", None, None, np.array([0.0, 0.0, 0.0]))
+    traj = trapezoid_trajectory([[0, 0], [10, 0]], v_max=0.4, a_max=0.5, yaw_start=0.0, yaw_goal=0.0,
+                                yaw_rate_max=1.0)
+    t = 3.0  # cruising at 0.4 m/s, at x = 1.04: braking takes 0.8 s and 0.16 m, the look-ahead 1 s and 0.4 m
+    a.q = traj.value(t)
+    gap = 2 * ROBOT_RADIUS["ground"]  # centre distance of two bodies that touch
+
+    def standing_at(x, y=0.0):
+        return [FleetRobot("b", "ground", None, None, np.array([a.q[0] + gap + x, y, 0.0]))]
+
+    assert motion._bump_ahead(a, traj, t, standing_at(0.3))  # 0.3 m ahead: within 0.4 m, less the guard
+    assert not motion._bump_ahead(a, traj, t, standing_at(0.6))  # beyond what it covers before it could stop
+    assert not motion._bump_ahead(a, traj, t, standing_at(0.3, y=1.0))  # beside the path
+    assert not motion._bump_ahead(a, trapezoid_trajectory([[1.04, 0]], v_max=0.4, a_max=0.5, yaw_start=0.0,
+                                                          yaw_goal=0.0, yaw_rate_max=1.0), 0.0, standing_at(0.3))

@@ -200,10 +200,6 @@ class Mission:
         """Simulated time, the world's clock."""
         return self.world.t
 
-    @t.setter
-    def t(self, value: float) -> None:
-        self.world.t = value
-
     # --- the world's side: sensors and collisions -------------------------------------------------------
     def _max_range(self) -> float:
         return max(r.camera.range[1] for r in self.scenario.fleet)

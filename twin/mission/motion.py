@@ -42,14 +42,6 @@ class FleetMotion:
         self.out_of_time = False  # a move ran past mission.max_sim_time_s
         self.live = meshcat is not None
 
-    @property
-    def t(self) -> float:
-        return self.world.t
-
-    @t.setter
-    def t(self, value: float) -> None:
-        self.world.t = value
-
     def planning_world(self, static: tuple = ()) -> MapWorld:
         """The planning world of the current map revision, with the bodies of the `static` robots (those that
         do not move now) as obstacles; rebuilt only when either changed."""
@@ -92,7 +84,7 @@ class FleetMotion:
             speed = self.spec.ground_speed if r.kind == "ground" else self.spec.aerial_speed
             traj = trapezoid_trajectory(path, v_max=speed, a_max=self.spec.acceleration, yaw_start=float(r.q[-1]),
                                         yaw_goal=float(goal[-1]), yaw_rate_max=math.radians(self.spec.yaw_rate_deg),
-                                        t0=self.t)
+                                        t0=self.world.t)
         self.timings.plan += time.perf_counter() - t0
         return traj
 
@@ -101,7 +93,7 @@ class FleetMotion:
         its clearance?"""
         if tree is None:
             return False
-        ts = np.arange(self.t, traj.end_time(), 0.1)
+        ts = np.arange(self.world.t, traj.end_time(), 0.1)
         if not len(ts):
             return False
         Q = np.array([traj.value(t) for t in ts])
@@ -154,7 +146,7 @@ class FleetMotion:
                     self.no_path.add(name)  # the map or a failed robot blocks it for good
                 static += (r,)  # it stays where it is: an obstacle for the robots planned after it
                 ends.pop(name)
-                self.events.append({"t": round(self.t, 2), "event": "no-path", "robot": name, "why": why})
+                self.events.append({"t": round(self.world.t, 2), "event": "no-path", "robot": name, "why": why})
             else:
                 trajs[name] = traj
         return trajs, failed
@@ -213,18 +205,18 @@ class FleetMotion:
             # again around it (it is an obstacle now), and schedule again.
             stuck += bad
             for name in bad:
-                self.events.append({"t": round(self.t, 2), "event": "no-schedule", "robot": name})
+                self.events.append({"t": round(self.world.t, 2), "event": "no-schedule", "robot": name})
             static += tuple(by_name[n] for n in bad)
             trajs, more = self._plan_all({n: goals[n] for n in trajs if n not in bad}, static, standing)
             failed += more
         for name in bad:
-            self.events.append({"t": round(self.t, 2), "event": "no-schedule", "robot": name})
+            self.events.append({"t": round(self.world.t, 2), "event": "no-schedule", "robot": name})
         trajs = sched
         waiting = [n for n in stuck + bad]  # they may go one by one after the others
         failed += stuck + bad
         if self.live:
             self._draw_paths(trajs)
-        next_capture = self.t + self.spec.capture_period_s
+        next_capture = self.world.t + self.spec.capture_period_s
         waited: dict[str, float] = {}
         held: set[str] = set()  # robots the guard holds now
         braking: set[str] = set()  # robots braking to replan at rest
@@ -237,46 +229,46 @@ class FleetMotion:
             if new is None:
                 failed.append(name)
                 self.no_path.add(name)
-                self.events.append({"t": round(self.t, 2), "event": "no-path", "robot": name,
+                self.events.append({"t": round(self.world.t, 2), "event": "no-path", "robot": name,
                                     "why": getattr(self._world.last_stats, "result", "")})
             else:
                 sched, bad = self._schedule({name: new}, [], moving=trajs)
                 trajs.update(sched)
                 failed.extend(bad)
                 if bad:
-                    self.events.append({"t": round(self.t, 2), "event": "no-schedule", "robot": name})
+                    self.events.append({"t": round(self.world.t, 2), "event": "no-schedule", "robot": name})
 
         while trajs:
-            self.t += self.spec.step_s
+            self.world.t += self.spec.step_s
             t0 = time.perf_counter()
             stopped, finished = [], {}
             for name, traj in list(trajs.items()):
                 r = by_name[name]
                 standing = [o for o in self.robots if o.name not in trajs]
                 if name not in braking and name not in held and \
-                        self._bump_ahead(r, traj, self.t - self.spec.step_s, standing):
+                        self._bump_ahead(r, traj, self.world.t - self.spec.step_s, standing):
                     # the guard: another robot is where this one could no longer stop short of it; it brakes
                     # along its path (a_max) and, at rest, plans again around the robots standing then
-                    traj = trajs[name] = braking_trajectory(traj, self.t - self.spec.step_s, self.spec.acceleration)
+                    traj = trajs[name] = braking_trajectory(traj, self.world.t - self.spec.step_s, self.spec.acceleration)
                     braking.add(name)
-                    self.events.append({"t": round(self.t, 2), "event": "guard-brake", "robot": name})
-                q = np.asarray(traj.value(min(self.t, traj.end_time())), float)
+                    self.events.append({"t": round(self.world.t, 2), "event": "guard-brake", "robot": name})
+                q = np.asarray(traj.value(min(self.world.t, traj.end_time())), float)
                 if self._would_bump(r, q):  # the last resort: wait here, the trajectory slides in time
                     if name not in held:
                         held.add(name)
-                        dq = traj.value(self.t - self.spec.step_s) - traj.value(self.t - 2 * self.spec.step_s)
+                        dq = traj.value(self.world.t - self.spec.step_s) - traj.value(self.world.t - 2 * self.spec.step_s)
                         if np.linalg.norm(dq[:-1]) > 1e-9:  # it was driving: an emergency stop, at once
                             self.emergency_stops += 1
-                            self.events.append({"t": round(self.t, 2), "event": "guard-stop", "robot": name})
+                            self.events.append({"t": round(self.world.t, 2), "event": "guard-stop", "robot": name})
                     trajs[name] = traj.delayed(self.spec.step_s)
                     waited[name] = waited.get(name, 0.0) + self.spec.step_s
                     if waited[name] > MAX_WAIT_S:
                         del trajs[name]
                         failed.append(name)
-                        self.events.append({"t": round(self.t, 2), "event": "gave-up-waiting", "robot": name})
+                        self.events.append({"t": round(self.world.t, 2), "event": "gave-up-waiting", "robot": name})
                     continue
                 held.discard(name)
-                if self.t >= traj.end_time():
+                if self.world.t >= traj.end_time():
                     finished[name] = traj
                     del trajs[name]
                     if name in braking:
@@ -288,7 +280,7 @@ class FleetMotion:
             self.on_step(trajs)
             self.world.check_collisions()
             self.timings.simulate += time.perf_counter() - t0
-            if self.t >= next_capture - 1e-9:
+            if self.world.t >= next_capture - 1e-9:
                 next_capture += self.spec.capture_period_s
                 self.on_capture()
                 trees = self._obstacle_trees()
@@ -298,18 +290,18 @@ class FleetMotion:
                         continue
                     # The new map blocks the path: brake along it (a_max) and replan at rest, unless braking
                     # itself comes too close; then it stops at once.
-                    brake = braking_trajectory(traj, self.t, self.spec.acceleration)
+                    brake = braking_trajectory(traj, self.world.t, self.spec.acceleration)
                     if brake.polynomial is not None and not self._blocked_ahead(r, brake, trees[r.kind]):
                         trajs[name] = brake
                         braking.add(name)
-                        self.events.append({"t": round(self.t, 2), "event": "brake-to-replan", "robot": name})
+                        self.events.append({"t": round(self.world.t, 2), "event": "brake-to-replan", "robot": name})
                         continue
-                    self.events.append({"t": round(self.t, 2), "event": "replan", "robot": name})
+                    self.events.append({"t": round(self.world.t, 2), "event": "replan", "robot": name})
                     if brake.polynomial is not None:
                         self.emergency_stops += 1
                     del trajs[name]
                     replan(name)
-            if self.t > self.spec.max_sim_time_s:
+            if self.world.t > self.spec.max_sim_time_s:
                 self.out_of_time = True
                 failed += list(trajs)  # they did not get there
                 break
@@ -323,7 +315,7 @@ class FleetMotion:
                         waiting.remove(name)
                         failed.remove(name)
                         progress = True
-                        self.events.append({"t": round(self.t, 2), "event": "moved-alone", "robot": name})
+                        self.events.append({"t": round(self.world.t, 2), "event": "moved-alone", "robot": name})
                 if not progress or not waiting:
                     break
         return failed
