@@ -161,6 +161,21 @@ def test_goal_behind_a_closed_wall_gives_none(kind, start, goal):
                      rng=np.random.default_rng(1)) is None
 
 
+def test_a_narrow_gap_the_roadmap_misses_is_found_on_the_lattice():
+    # a wall with a 0.9 m gap: the robot (0.4 m) with 0.1 m clearance each side fits, with a voxel to spare
+    gap_wall = [((-3.5, -0.08, 0.0), (-0.45, 0.07, 2.5)), ((0.45, -0.08, 0.0), (3.5, 0.07, 2.5))]
+    world = MapWorld(voxelise_boxes(gap_wall), RES, **BOUNDS)
+    start, goal = [-2.0, -2.0, 0.0], [2.0, 2.0, 0.0]
+    stats = PlanningStats()
+    path = plan_path(world, "ground", start, goal, clearance=0.1, rng=np.random.default_rng(0), samples=20,
+                     rounds=1, stats=stats)  # 20 samples over 46 m² find no way through
+    assert path is not None and stats.result == "lattice"
+    traj = trapezoid_trajectory(path, v_max=0.5, a_max=0.5, yaw_start=0.0, yaw_goal=0.0, yaw_rate_max=1.0)
+    Q = traj.values(np.append(np.arange(0.0, traj.end_time(), 0.04), traj.end_time()))
+    assert true_clearance("ground", Q, gap_wall).min() >= 0.1 - RES  # through the gap, clear of its sides
+    np.testing.assert_allclose(path[-1], goal[:2])
+
+
 def test_a_start_within_the_clearance_is_left_by_the_shortest_straight_move(door_world):
     start = np.array([-2.0, -0.35])  # 0.07 m from the wall's voxels: inside the 0.1 m clearance
     assert not door_world.free("ground", start)

@@ -131,7 +131,7 @@ class PlanningStats:
     nodes: int = 0  # collision-free roadmap nodes (with start and goal)
     edges: int = 0  # collision-free roadmap edges
     escape_m: float = 0.0  # how far the start was pushed out of collision (0: it was free)
-    result: str = ""  # "direct", "roadmap", "goal in collision", "start stuck", "no path"
+    result: str = ""  # "direct", "roadmap", "lattice", "goal in collision", "start stuck", "no path"
 
 
 @dataclass
@@ -392,6 +392,40 @@ def _drop_degenerate(P: list[np.ndarray], tol: float = 1e-6) -> list[np.ndarray]
     return out
 
 
+def lattice_path(world: MapWorld, kind: str, start, goal, lo, hi, h: float) -> list[np.ndarray] | None:
+    """The shortest path on a lattice of spacing h over [lo, hi] (the plane: ground robots), or None: nodes the
+    checker finds free, 8-connected edges it finds free, start and goal joined to the free nodes of their
+    cells' corners and neighbours, Dijkstra. Resolution-complete: a path of free lattice edges is found
+    whenever one exists."""
+    xs, ys = np.arange(lo[0], hi[0] + 1e-9, h), np.arange(lo[1], hi[1] + 1e-9, h)
+    grid = np.stack(np.meshgrid(xs, ys, indexing="ij"), axis=-1)
+    free = world.free_many(kind, grid.reshape(-1, 2)).reshape(grid.shape[:2])
+    index = np.full(free.shape, -1)
+    index[free] = np.arange(2, 2 + free.sum())  # 0 = start, 1 = goal
+    nodes = np.concatenate([np.stack([start, goal]), grid[free]])
+    pairs = []
+    for di, dj in ((1, 0), (0, 1), (1, 1), (1, -1)):
+        a = index[max(0, -di):free.shape[0] - max(0, di), max(0, -dj):free.shape[1] - max(0, dj)]
+        b = index[max(0, di):free.shape[0] + min(0, di) or None, max(0, dj):free.shape[1] + min(0, dj) or None]
+        both = (a >= 0) & (b >= 0)
+        pairs.append(np.stack([a[both], b[both]], axis=1))
+    tree = cKDTree(nodes[2:])
+    for end in (0, 1):  # start and goal to the lattice nodes around them
+        near = tree.query_ball_point(nodes[end], 1.5 * h)
+        pairs.append(np.stack([np.full(len(near), end), np.asarray(near, int) + 2], axis=1).reshape(-1, 2))
+    pairs = np.concatenate(pairs)
+    pairs = pairs[world.edges_free(kind, nodes[pairs[:, 0]], nodes[pairs[:, 1]])]
+    w = np.linalg.norm(nodes[pairs[:, 0]] - nodes[pairs[:, 1]], axis=1)
+    G = coo_matrix((w, (pairs[:, 0], pairs[:, 1])), shape=(len(nodes), len(nodes))).tocsr()
+    dist, pred = dijkstra(G, directed=False, indices=0, return_predecessors=True)
+    if not np.isfinite(dist[1]):
+        return None
+    path = [1]
+    while path[-1] != 0:
+        path.append(pred[path[-1]])
+    return [nodes[i] for i in reversed(path)]
+
+
 def plan_path(world: MapWorld, kind: str, q_start, q_goal, *, clearance: float, rng: np.random.Generator,
               samples: int | None = None, k: int | None = None, rounds: int = 4, timeout_s: float = 10.0,
               z_bounds=None, max_escape: float = 0.5, smooth_iterations: int = 60,
@@ -401,7 +435,9 @@ def plan_path(world: MapWorld, kind: str, q_start, q_goal, *, clearance: float, 
     Probabilistic roadmap on the world's SceneGraphCollisionChecker (padding = clearance): `samples` uniform
     nodes in the bounds (aerial z in z_bounds ∩ bounds), each joined to its k nearest neighbours by checked
     straight edges, Dijkstra from start to goal; when start and goal are not connected, another batch of twice
-    as many nodes is added, up to `rounds` batches or `timeout_s`. The path found is shortcut (see `shortcut`).
+    as many nodes is added, up to `rounds` batches or `timeout_s`. For a ground robot the roadmap's failure is
+    not the answer: `lattice_path` at the map's resolution decides (a narrow gap the samples missed). The path
+    found is shortcut (see `shortcut`).
 
     A start in collision on the map (sensor noise, or a robot parked closer than its clearance) is left along the
     shortest straight move to a free position (`escape_collision`, ≤ max_escape): that first segment is the only
@@ -454,7 +490,7 @@ def plan_path(world: MapWorld, kind: str, q_start, q_goal, *, clearance: float, 
     nodes = np.stack([start, goal])
     edges = np.zeros((0, 2), dtype=np.int64)
     batch = samples
-    path_idx = None
+    path_idx, via = None, "roadmap"
     for _ in range(rounds):
         t = time.perf_counter()
         cand = _sample_box(rng, lo, hi, batch)
@@ -488,6 +524,14 @@ def plan_path(world: MapWorld, kind: str, q_start, q_goal, *, clearance: float, 
         if path_idx is not None or time.perf_counter() - t_start > timeout_s:
             break
         batch *= 2
+    if path_idx is None and d == 2:  # the roadmap may miss a narrow gap; the lattice does not
+        t = time.perf_counter()
+        lattice = lattice_path(world, kind, start, goal, lo, hi, world.resolution)
+        st.search_s += time.perf_counter() - t
+        if lattice is None:
+            return done(None, "no path")
+        nodes, path_idx = np.array(lattice), list(range(len(lattice)))
+        via = "lattice"
     if path_idx is None:
         return done(None, "no path")
 
@@ -495,4 +539,4 @@ def plan_path(world: MapWorld, kind: str, q_start, q_goal, *, clearance: float, 
     t = time.perf_counter()
     path = shortcut(world, kind, [nodes[i] for i in path_idx], rng=rng, iterations=smooth_iterations)
     st.smooth_s = time.perf_counter() - t
-    return done(_drop_degenerate(prefix[:-1] + path), "roadmap")
+    return done(_drop_degenerate(prefix[:-1] + path), via)
