@@ -196,3 +196,28 @@ def test_the_guard_sees_a_standing_robot_within_braking_distance_ahead_and_no_ot
     assert not motion._bump_ahead(a, traj, t, standing_at(0.3, y=1.0))  # beside the path
     assert not motion._bump_ahead(a, trapezoid_trajectory([[1.04, 0]], v_max=0.4, a_max=0.5, yaw_start=0.0,
                                                           yaw_goal=0.0, yaw_rate_max=1.0), 0.0, standing_at(0.3))
+
+
+def test_a_cycle_of_goals_is_found_and_no_chain_is_taken_for_one():
+    from twin.mission.motion import goal_cycle
+    at = {"a": "b", "b": "c", "c": "a", "d": "a"}  # a's goal is where b stands, ...; d waits on a: no cycle
+    cycle = goal_cycle({n: None for n in at}, lambda x, y: at[x] == y)
+    assert sorted(cycle) == ["a", "b", "c"]
+    chain = {"a": "b", "b": "c", "c": None}
+    assert goal_cycle({n: None for n in chain}, lambda x, y: chain[x] == y) == []
+
+
+def test_three_ground_robots_that_trade_places_in_a_ring_all_get_there():
+    # each goes where the next one stands: no start delay can order that; one waits aside, the others move
+    from twin.pipeline3d import build_problem3d
+    from twin.scenario import load_scenario
+    problem = build_problem3d(load_scenario(MUSEUM, override_text="{region: {samples: 200}}"), seed=0)
+    mission = Mission(problem, seed=0)
+    mission.capture()  # the room as the robots see it from their starts
+    g = [r for r in mission.robots if r.kind == "ground"][:3]
+    goals = {g[0].name: g[1].q.copy(), g[1].name: g[2].q.copy(), g[2].name: g[0].q.copy()}
+    assert mission.motion.move(goals) == []
+    for name, goal in goals.items():
+        np.testing.assert_allclose(mission.motion._by_name[name].q[:2], goal[:2], atol=0.01)
+    assert any(e["event"] == "goal-cycle" for e in mission.events)
+    assert mission.world.collisions == {"robot_environment": 0, "robot_robot": 0}

@@ -187,7 +187,8 @@ class Mission:
         self._apart_rule = KeepApart(self.scenario, extra=0.01)
         self.motion = FleetMotion(problem, self.world, self.map, rng=self.rng, events=self.events,
                                   timings=self.timings, apart_rule=self._apart_rule, on_capture=self._sense,
-                                  on_step=self._inject_faults, meshcat=meshcat if self.live else None)
+                                  on_step=self._inject_faults, homes=self._home,
+                                  meshcat=meshcat if self.live else None)
         self.types = self._map_types()
         self._classes = None  # (sample points, Fig. 6 class) of the last evaluation on the map, for the view
         self._npde_map = 1.0

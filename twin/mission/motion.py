@@ -23,17 +23,43 @@ from .world import FleetRobot
 MAX_WAIT_S = 30.0  # s: a robot the guard holds longer than this gives up its goal
 
 
+def goal_cycle(goals: dict, blocks) -> list[str]:
+    """Robots of `goals` each of whose goal is where the next one stands (`blocks(a, b)`: a's goal is too near b
+    now), the last one's where the first stands: [] if there is no such cycle. No start delay resolves one."""
+    succ = {a: [b for b in goals if b != a and blocks(a, b)] for a in goals}
+    state: dict[str, int] = {}  # 1 on the current path, 2 done
+    path: list[str] = []
+
+    def visit(a: str) -> list[str]:
+        state[a] = 1
+        path.append(a)
+        for b in succ[a]:
+            if state.get(b) == 1:
+                return path[path.index(b):]
+            if b not in state and (cycle := visit(b)):
+                return cycle
+        state[a] = 2
+        path.pop()
+        return []
+
+    for a in goals:
+        if a not in state and (cycle := visit(a)):
+            return cycle
+    return []
+
+
 class FleetMotion:
     """Motion of the `world`'s robots on `occ_map` (read only). `apart_rule` keeps goals and standing robots
     apart (`pipeline3d.KeepApart`); `on_capture()` and `on_step(trajs)` are the loop's (sense and map; faults);
+    `homes` (robot -> its start) are the first places a robot may wait to break a cycle of goals;
     `meshcat`, when given, shows each move's paths."""
 
     def __init__(self, problem, world, occ_map, *, rng, events: list, timings, apart_rule, on_capture, on_step,
-                 meshcat=None):
+                 homes: dict, meshcat=None):
         self.problem, self.spec, self.world, self.map = problem, problem.scenario.mission, world, occ_map
         self.rng, self.events, self.timings, self._apart_rule = rng, events, timings, apart_rule
         self.on_capture, self.on_step, self.meshcat = on_capture, on_step, meshcat
-        self.robots = world.robots
+        self.robots, self.homes = world.robots, homes  # homes: the starts (free, apart from each other)
         self._by_name = {r.name: r for r in self.robots}
         self._world = None
         self._worlds: dict = {}
@@ -114,6 +140,25 @@ class FleetMotion:
         ground = occ[(occ[:, 2] > 0.05 + 0.5 * res) & (occ[:, 2] < 0.6 + res)]
         return {"ground": cKDTree(ground) if len(ground) else None, "aerial": cKDTree(occ) if len(occ) else None}
 
+    def _parker(self, goals: dict) -> tuple[str, np.ndarray] | None:
+        """A robot of a cycle of `goals` and a place where it can wait: its home, else a free place on the map
+        0.8-1.6 m from where it stands, apart from every other robot and goal. None when there is no cycle or
+        no such place."""
+        by_name, apart = self._by_name, self._apart_rule.kinds_apart
+        cycle = goal_cycle(goals, lambda a, b: not apart(by_name[a].kind, goals[a], by_name[b].kind, by_name[b].q))
+        for name in cycle:
+            r = by_name[name]
+            around = [np.concatenate([r.q[:2] + d * np.array([math.cos(a), math.sin(a)]), r.q[2:]])
+                      for d in (0.8, 1.2, 1.6) for a in np.linspace(0, 2 * math.pi, 8, endpoint=False)]
+            for place in [self.homes[name]] + around:
+                if all(apart(r.kind, place, o.kind, o.q) for o in self.robots if o is not r) and \
+                        all(apart(r.kind, place, by_name[n].kind, g) for n, g in goals.items() if n != name) and \
+                        self.planning_world().free(r.kind, place):
+                    self.events.append({"t": round(self.world.t, 2), "event": "goal-cycle", "robots": cycle,
+                                        "waits": name, "at": [round(float(v), 3) for v in place]})
+                    return name, place
+        return None
+
     def _plan_all(self, goals: dict, static: tuple, standing: tuple = ()) -> tuple[dict, list]:
         """A trajectory for each robot of `goals` (in order) on the map, with the `static` robots as obstacles;
         a path that crosses where another robot of `goals` will stand for good, or a `standing` robot (one at
@@ -168,12 +213,21 @@ class FleetMotion:
             others = [by_name[n] for n in goals if n != name]
         return self.plan(r, r.goal, static + tuple(others) + tuple(standing), samples_factor=4)
 
-    def move(self, goals: dict[str, np.ndarray], *, one_by_one: bool = True) -> list[str]:
+    def move(self, goals: dict[str, np.ndarray], *, one_by_one: bool = True, break_cycles: bool = True) -> list[str]:
         """Drive/fly the robots to `goals` (robot -> params) at once; returns the robots that could not get there.
         Captures every capture period, replans a robot whose path the new map blocks, injects faults. Robots
         that could not be scheduled with the others then go one at a time (`one_by_one`), each around the
-        others where they stand: slower, but a tight formation that must reshuffle gets there."""
+        others where they stand: slower, but a tight formation that must reshuffle gets there. A cycle of goals
+        (each where the next robot stands, `goal_cycle`) is broken first: one of its robots waits aside
+        (`_parker`) while the others move, then goes (`break_cycles`)."""
         by_name = self._by_name
+        if break_cycles:
+            wait = self._parker(goals)
+            if wait is not None:
+                parker, place = wait
+                failed = self.move({**goals, parker: place}, one_by_one=one_by_one, break_cycles=False)
+                return [n for n in failed if n != parker] + \
+                    self.move({parker: goals[parker]}, one_by_one=one_by_one, break_cycles=False)
         there = {n for n, g in goals.items() if np.allclose(by_name[n].q, g, atol=1e-3)}
         static = tuple(r for r in self.robots if r.name not in goals)  # parked robots are obstacles
         # robots at their goals already stay: paths keep off them where they can (exactly: the schedule)
@@ -212,7 +266,9 @@ class FleetMotion:
         for name in bad:
             self.events.append({"t": round(self.world.t, 2), "event": "no-schedule", "robot": name})
         trajs = sched
-        waiting = [n for n in stuck + bad]  # they may go one by one after the others
+        # they may go one by one after the others: those no delay fitted in, and those only other robots
+        # kept from a path (the map does not block them; the robots may have left by then)
+        waiting = stuck + bad + [n for n in failed if n not in self.no_path and n not in stuck + bad]
         failed += stuck + bad
         if self.live:
             self._draw_paths(trajs)
