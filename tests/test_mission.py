@@ -42,7 +42,7 @@ def test_the_loop_sends_no_robot_to_a_pose_that_contributes_nothing():
     aerial = next(t for t in problem.types if t.kind == "aerial")
     sees = PlacedSensor(aerial, np.array([0.5, 1.7, 1.5, math.radians(90)]))
     away = PlacedSensor(aerial, np.array([0.5, 1.7, 1.5, math.radians(270)]))
-    goals = mission.pick_goals([sees, away], problem.evaluator)
+    goals = mission.placement.pick_goals([sees, away], problem.evaluator)
     assert len(goals) == 1 and next(iter(goals.values())) is sees and sees.contribution == 1.0
     assert away.contribution == 0.0
     assert [e["event"] for e in mission.events] == ["not-driven"] and mission.events[0]["contribution"] == 0.0
@@ -87,10 +87,10 @@ def test_the_closed_loops_last_move_is_to_the_refined_incumbent():
     problem = build_problem3d(load_scenario(MUSEUM, override_text=text), seed=0)
     mission = Mission(problem, seed=0)
     mission.explore()  # the first depth images: a map with the painting on it
-    mission.optimise(30)  # Alg. 1 on that map
-    evaluator = mission.map_problem().evaluator
-    before = score_layout(evaluator, list(mission.cc.best_layout))
-    goals = mission.refined(evaluator)
+    mission.placement.optimise(30)  # Alg. 1 on that map
+    evaluator = mission.placement.map_problem().evaluator
+    before = score_layout(evaluator, list(mission.placement.cc.best_layout))
+    goals = mission.placement.refined(evaluator)
     assert score_layout(evaluator, goals) <= before + 1e-12
     [event] = [e for e in mission.events if e["event"] == "refined"]
     assert event["npde_map_before"] == pytest.approx(before) and event["robots"] == len(goals)
@@ -143,8 +143,9 @@ def test_a_failed_robot_stops_and_the_run_completes_from_a_saved_map(tmp_path):
 
 
 def test_ctrl_c_writes_the_run_so_far_marked_incomplete(tmp_path, monkeypatch):
+    from twin.mission.placement_round import PlacementRound
     calls = {"n": 0}
-    original = Mission.optimise
+    original = PlacementRound.optimise
 
     def interrupted(self, iterations):
         calls["n"] += 1
@@ -152,7 +153,7 @@ def test_ctrl_c_writes_the_run_so_far_marked_incomplete(tmp_path, monkeypatch):
             raise KeyboardInterrupt
         return original(self, iterations)
 
-    monkeypatch.setattr(Mission, "optimise", interrupted)
+    monkeypatch.setattr(PlacementRound, "optimise", interrupted)
     out = tmp_path / "int"
     assert main(["run", MUSEUM, "--out", str(out), "--seed", "3", "--quiet", "--scenario-text", SHORT,
                  "--meshcat", "--meshcat-port", "0"]) == 130  # live drawing runs too

@@ -20,27 +20,19 @@ at every simulation step, so this choice is measured, not assumed.
 """
 from __future__ import annotations
 
-import dataclasses
 import math
 import time
-from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
-from ..motion.deconflict import robot_distance
 from ..perception.octomap_map import OccupancyMap
 from ..perception.quality import map_quality
-from ..pipeline import VALIDATION, cc_config, combination_of, npde_on, refined
+from ..pipeline import npde_on
 from ..pipeline3d import KeepApart, Problem3D, out_of_sample_npde3d, robot_start
-from ..placement.camera import pixel_density
-from ..placement.cc import CooperativeCMA, StopCriteria
-from ..placement.cost import NPDEEvaluator, Region, uniform_required_density
-from ..placement.region3d import RegionError, in_box, sample_seen_surface, sample_surfaces_in_box
 from ..placement.result import PlacedSensor, score_layout
 from ..placement.species import RobotCamera
-from ..placement.visibility import EmbreeVisibility, ray_scene
 from .motion import FleetMotion
+from .placement_round import MapProblem, MissionError, PlacementRound
 from .world import FleetRobot, Timings, World
 
 import logging  # noqa: E402
@@ -48,21 +40,6 @@ import logging  # noqa: E402
 # pydrake logs through Python's logging; SceneGraphCollisionChecker says "Allocating contexts" at every build
 logging.getLogger("drake").setLevel(logging.WARNING)
 
-BLOCKED_RADIUS = 0.3  # m: an unreachable goal makes poses of that type this close to it infeasible
-
-
-class MissionError(RuntimeError):
-    """The mission cannot go on (e.g. the virtual camera sees no mapped surface); the run still writes out."""
-
-
-@dataclass
-class MapProblem:
-    """The optimiser's view of the world on one map revision."""
-
-    region: Region
-    evaluator: NPDEEvaluator
-    revision: int
-    validation: NPDEEvaluator | None = None  # the map's region drawn again: CC checks the target on it
 
 
 def parse_failures(texts) -> list[tuple[str, float]]:
@@ -77,67 +54,6 @@ def parse_failures(texts) -> list[tuple[str, float]]:
         except ValueError:
             raise ValueError(f"--fail {text!r}: expected ROBOT@SECONDS, e.g. aerial_0@30") from None
     return out
-
-
-def map_region(occ_map: OccupancyMap, problem: Problem3D, rng: np.random.Generator
-               ) -> tuple[Region, tuple, np.ndarray]:
-    """Eq. (9) on the map: rays through the virtual camera's pixels hit the map's surface (voxel faces); hits
-    beside their voxel's end points are dropped, the others move onto the surface the end points show and
-    take its normal (`OccupancyMap.surface_samples`); the required density as in the known-map case. Returns
-    the region, the map's (V, F) and the face points the samples came from (where occlusion rays start)."""
-    V, F = occ_map.surface_triangles()
-    if not len(F):
-        raise MissionError("the map holds no surface yet")
-    rg = problem.scenario.region
-    scene = ray_scene(V, F)
-    box = rg.box
-    if box is not None:  # the voxel faces lie up to a voxel off the true surface: draw from a grown box
-        r = occ_map.resolution
-        box = [v - r for v in box[:3]] + [v + r for v in box[3:]]
-    faces, points, normals = np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 3))
-    for _ in range(4):  # top up what the true box and the support trim
-        try:
-            if rg.all_surfaces:
-                f, n_face = sample_surfaces_in_box(V, F, box, rg.samples, rng)
-            else:
-                f, n_face = sample_seen_surface(scene, problem.virtual_camera, problem.X_WV, rg.samples, rng,
-                                                box=box)
-        except RegionError as e:
-            raise MissionError(f"on the map, {e}") from None
-        # A face point beside its voxel's end points is no surface: the voxel is one a surface only grazes (a
-        # column's edge); on the true scene that pixel's ray passes the edge. The others lie on the surface the
-        # end points show (inside their voxels); occlusion rays still start at the voxel faces, which are the
-        # occluders' own geometry.
-        p, n, keep = occ_map.surface_samples(f, n_face, problem.X_WV[:3, 3])
-        f, p, n = f[keep], p[keep], n[keep]
-        if rg.box is not None:  # on the estimated surface, the user's box holds again (to a quarter voxel)
-            tol = 0.25 * occ_map.resolution
-            keep = in_box(p, [v - tol for v in rg.box[:3]] + [v + tol for v in rg.box[3:]])
-            f, p, n = f[keep], p[keep], n[keep]
-        faces, points, normals = np.vstack([faces, f]), np.vstack([points, p]), np.vstack([normals, n])
-        if len(points) >= rg.samples:
-            break
-    if not len(points):
-        raise MissionError("on the map, no surface lies inside region.box")
-    faces, points, normals = faces[:rg.samples], points[:rg.samples], normals[:rg.samples]
-    if rg.density is not None:
-        required = uniform_required_density(len(points), rg.density)
-    else:
-        required = pixel_density(problem.virtual_camera, problem.X_WV, points, normals)
-    required = required * problem.scenario.mission.map_density_margin
-    return Region(points, normals, required), (V, F), faces
-
-
-def useful_poses(evaluator, sensors: list[PlacedSensor], contribution_factor: float
-                 ) -> tuple[list[PlacedSensor], list[PlacedSensor]]:
-    """The poses of a layout a robot should go to, and the others: a pose whose sensor's eq. (11) contribution
-    to the whole layout on `evaluator` is below T_c = contribution_factor / n (eq. 6) or zero is not worth
-    the travel. Sets every sensor's contribution."""
-    score_layout(evaluator, sensors)
-    t_c = contribution_factor / max(1, len(sensors))
-    useful = [s for s in sensors if s.contribution >= t_c and s.contribution > 0]
-    kept = {id(s) for s in useful}
-    return useful, [s for s in sensors if id(s) not in kept]
 
 
 class Mission:
@@ -172,12 +88,7 @@ class Mission:
         self.world = World(problem, self.robots, rng=self.rng, events=self.events, timings=self.timings)
         self.rounds: list[dict] = []
         self.history: list[list[float]] = []
-        self.evaluations = 0
-        self.blocked: dict[str, list[np.ndarray]] = {}  # kind -> unreachable goal positions
-        self.incumbent: list[tuple[object, np.ndarray]] = []  # (spec, params) of the last representatives
         self.layout: dict[str, PlacedSensor] = {}  # robot -> the pose it holds in the layout
-        self._mp: MapProblem | None = None
-        self.cc: CooperativeCMA | None = None
         self.complete = False
         self.stop_reason = ""
         self.meshcat = meshcat
@@ -189,7 +100,8 @@ class Mission:
                                   timings=self.timings, apart_rule=self._apart_rule, on_capture=self._sense,
                                   on_step=self._inject_faults, homes=self._home,
                                   meshcat=meshcat if self.live else None)
-        self.types = self._map_types()
+        self.placement = PlacementRound(problem, self.map, self.world, self.motion, seed=seed,
+                                        apart_rule=self._apart_rule, events=self.events, timings=self.timings)
         self._classes = None  # (sample points, Fig. 6 class) of the last evaluation on the map, for the view
         self._npde_map = 1.0
         self.visualizer = twin.visualizer
@@ -290,120 +202,9 @@ class Mission:
                 self.events.append({"t": round(self.t, 2), "event": "failure", "robot": name})
                 self.log(f"  t={self.t:.1f} s: {name} failed; the others re-optimise")
 
-    def _handle_failures(self) -> None:
-        """A failed robot's type has one robot fewer: CC keeps at most that many species of it."""
-        for t in self.types:
-            alive = sum(1 for r in self.robots if r.spec is t.spec and r.alive)
-            if alive < t.max_count:
-                t.max_count = alive
-                if self.cc is not None:
-                    self.cc.remove_species_of(t, alive)
-                    self.cc.forget_incumbent_beyond(t, alive)
-
     def _turn(self, turns: dict) -> None:
         self.world.turn(turns, math.radians(self.spec.yaw_rate_deg))
         self._inject_faults({})
-
-    # --- the optimiser's side ------------------------------------------------------------------------------
-    def _free_on_map(self, kind: str, params) -> bool:
-        q = np.asarray(params, float)
-        for p in self.blocked.get(kind, []):
-            if np.linalg.norm(q[:len(p)] - p) < BLOCKED_RADIUS:
-                return False
-        for r in self.robots:  # a failed robot is an obstacle where it stopped (as the planner sees it)
-            if not r.alive and robot_distance(kind, q, r.kind, r.q) < self.motion.keep_off(kind):
-                return False
-        return self.motion.planning_world().free(kind, q)
-
-    def map_problem(self) -> MapProblem:
-        """The region and evaluator of the current map (samples re-drawn per map revision, seeded)."""
-        if self._mp is not None and self._mp.revision == self.map.revision:
-            return self._mp
-        t0 = time.perf_counter()
-        evaluators = []
-        for stream in ((), (VALIDATION,)) if self.scenario.optimiser.target_npde is not None else ((),):
-            rng = np.random.default_rng([self.seed, 5, self.map.revision, *stream])
-            region, (V, F), faces = map_region(self.map, self.problem, rng)
-            visibility = EmbreeVisibility(V, F, faces, region.normals_W, offset=0.75 * self.map.resolution)
-            evaluators.append(NPDEEvaluator(region, combination=combination_of(self.scenario), visibility=visibility))
-        self.timings.map += time.perf_counter() - t0
-        self._mp = MapProblem(evaluators[0].region, evaluators[0], self.map.revision, (evaluators + [None])[1])
-        return self._mp
-
-    def _map_types(self) -> list[RobotCamera]:
-        """The robot types as the optimiser sees them on the map: poses checked against the map's occupied
-        voxels (unknown space counts as free), unreachable goals and failed robots."""
-        types = []
-        for t in self.problem.types:
-            mt = RobotCamera(name=t.name, kind=t.kind, camera=t.camera, X_BC=t.X_BC,
-                             xy_bounds=[t.lower[:2], t.upper[:2]],
-                             z_bounds=None if t.kind == "ground" else [t.lower[2], t.upper[2]],
-                             max_count=t.max_count, free=self._free_on_map)
-            mt.spec = t.spec
-            types.append(mt)
-        return types
-
-    def optimise(self, iterations: int) -> list[tuple[object, PlacedSensor]]:
-        """Alg. 1 goes on for `iterations` iterations on the current map: one CC for the whole mission, its
-        species (and their CMA-ES states) carried over from round to round; when the map changed, the
-        representatives are scored again on it. Returns the representative set 𝔋 (line 14) as
-        (species, PlacedSensor); `self.cc.stop_reason` tells whether a stop rule fired."""
-        mp = self.map_problem()
-        t0 = time.perf_counter()
-        if self.cc is None:
-            o = self.scenario.optimiser
-            cfg = dataclasses.replace(cc_config(self.scenario), stop=StopCriteria(
-                patience=o.patience, target_npde=o.target_npde, max_evaluations=o.max_evaluations))
-            self.cc = CooperativeCMA(mp.evaluator, self.types, cfg, apart=self._apart_rule,
-                                     seed=int(np.random.default_rng([self.seed, 6]).integers(2 ** 31)),
-                                     validation=mp.validation)
-            self.cc.begin()
-            self._cc_revision = mp.revision
-        elif self._cc_revision != mp.revision:
-            self.cc.change_evaluator(mp.evaluator, mp.validation)
-            self._cc_revision = mp.revision
-        for _ in range(iterations):
-            if self.cc.step():
-                break
-        self.evaluations = self.cc.evaluations
-        self.timings.optimise += time.perf_counter() - t0
-        return [(sp, PlacedSensor(sp.type, sp.representative.copy())) for sp in self.cc.population]
-
-    def refined(self, evaluator) -> list[PlacedSensor]:
-        """CC's incumbent after the refinement step (`pipeline.refined`: the swap and the joint polish, on the
-        map), so that the closed loop and a known map run one pipeline."""
-        o = self.scenario.optimiser
-        result = self.cc.result()
-        out = refined(evaluator, result, o, apart=self._apart_rule, fleet=self.types, seed=self.seed)
-        self.evaluations = self.cc.evaluations + out.evaluations - result.evaluations
-        if out is not result:
-            self.events.append({"t": round(self.t, 2), "event": "refined", "npde_map_before": result.npde,
-                                "npde_map_after": out.npde, "robots": len(out.sensors)})
-        return [PlacedSensor(s.sensor_type, s.params.copy()) for s in out.sensors]
-
-    def pick_goals(self, sensors: list[PlacedSensor], evaluator) -> dict[str, PlacedSensor]:
-        """Robot -> the layout pose it drives or flies to: only the poses worth going to (`useful_poses` on
-        `evaluator`, the map's: a pose contributing less than T_c, or nothing, is dropped from the goals and
-        recorded as a `not-driven` event), assigned by `assign`."""
-        useful, idle = useful_poses(evaluator, sensors, self.scenario.optimiser.contribution_factor)
-        for s in idle:
-            self.events.append({"t": round(self.t, 2), "event": "not-driven", "type": s.sensor_type.name,
-                                "goal": [round(float(v), 3) for v in s.params],
-                                "contribution": round(float(s.contribution), 6)})
-        return self.assign(useful)
-
-    def assign(self, sensors: list[PlacedSensor]) -> dict[str, PlacedSensor]:
-        """Within each type, the working robots take the poses of least total travel from where they are."""
-        out = {}
-        for spec in {id(s.sensor_type.spec): s.sensor_type.spec for s in sensors}.values():
-            poses = [s for s in sensors if s.sensor_type.spec is spec]
-            robots = [r for r in self.robots if r.spec is spec and r.alive]
-            if not robots or not poses:
-                continue
-            cost = np.array([[np.linalg.norm(r.q[:-1] - p.params[:-1]) for p in poses] for r in robots])
-            rows, cols = linear_sum_assignment(cost)
-            out.update({robots[i].name: poses[j] for i, j in zip(rows, cols)})
-        return out
 
     def achieved(self, evaluator=None, *, everyone: bool = False) -> tuple[float, list[tuple[str, PlacedSensor]]]:
         """The NPDE of the layout the robots actually hold (true geometry by default) and its sensors; with
@@ -462,7 +263,7 @@ class Mission:
 
     def _region_mapped(self) -> bool:
         try:
-            self.map_problem()
+            self.placement.map_problem()
             return True
         except MissionError:
             return False
@@ -484,31 +285,31 @@ class Mission:
         o = self.scenario.optimiser
         self.log(f"mission: {len(self.robots)} robots, map {self.map_label}, seed {self.seed}")
         self.explore()
-        self._handle_failures()
+        self.placement.handle_failures()
         if self._out_of_time() or not any(r.alive for r in self.robots):
             self.stop_reason = self.stop_reason or "no robot left"
             self.complete = True
             return self.record()
         for k in range(self.spec.max_rounds):
             try:
-                reps = self.optimise(self.spec.cc_iterations)
+                reps = self.placement.optimise(self.spec.cc_iterations)
             except MissionError as e:
                 self.stop_reason = str(e)
                 break
-            stopped = self.cc.stop_reason
+            stopped = self.placement.cc.stop_reason
             # The paper sends the robots to the representative set 𝔋. Beyond it: when the incumbent (the best
             # layout satisfying constraint (6), re-scored on this map) is better, they go there instead, so a
             # round of exploration by the species (removals, diversification) never moves the fleet backwards.
             sensors = [s for _, s in reps]
             species = {id(s): sp for sp, s in reps}
-            evaluator = self.map_problem().evaluator
-            best = [PlacedSensor(s.sensor_type, s.params.copy()) for s in self.cc.best_layout]
+            evaluator = self.placement.map_problem().evaluator
+            best = [PlacedSensor(s.sensor_type, s.params.copy()) for s in self.placement.cc.best_layout]
             if best and score_layout(evaluator, best) < score_layout(evaluator, sensors) - 1e-9:
                 sensors, species = best, {}
             last = stopped or k == self.spec.max_rounds - 1  # CC's stop rule fired, or the rounds run out
-            if last and self.cc.best_layout:  # the last move: to the refined incumbent, as a known map's run
-                sensors, species = self.refined(evaluator), {}
-            goals = self.pick_goals(sensors, evaluator)
+            if last and self.placement.cc.best_layout:  # the last move: to the refined incumbent, as a known map's run
+                sensors, species = self.placement.refined(evaluator), {}
+            goals = self.placement.pick_goals(sensors, evaluator)
             self.motion.no_path = set()
             moves = {name: s.params for name, s in goals.items()}
             moves.update(self._out_of_the_way(moves))
@@ -520,23 +321,23 @@ class Mission:
                                     "goal": [round(float(v), 3) for v in goals[name].params]})
                 if name not in self.motion.no_path:
                     continue  # it could not be scheduled or waited too long: the pose itself may be fine
-                self.blocked.setdefault(r.kind, []).append(goals[name].params[:-1].copy())
+                self.placement.blocked.setdefault(r.kind, []).append(goals[name].params[:-1].copy())
                 sp = species.get(id(goals[name]))
-                if sp is not None and sp in self.cc.population:
-                    self.cc.remove_species(sp)  # its pose is infeasible now; CC may add another species
+                if sp is not None and sp in self.placement.cc.population:
+                    self.placement.cc.remove_species(sp)  # its pose is infeasible now; CC may add another species
                 lost_incumbent |= not species  # it was the incumbent's pose: that layout cannot be had
             if lost_incumbent:
-                self.cc.forget_incumbent()
+                self.placement.cc.forget_incumbent()
             self.layout = self._layout_after_move(goals, unreachable)
-            self._handle_failures()
-            mp = self.map_problem()
+            self.placement.handle_failures()
+            mp = self.placement.map_problem()
             npde_map, placed = self.achieved(mp.evaluator)
             self._remember_classes(mp, placed)
             npde_true, _ = self.achieved()
-            self.history.append([self.evaluations, npde_map])
+            self.history.append([self.placement.evaluations, npde_map])
             self.rounds.append({"round": k + 1, "sim_time_s": round(self.t, 2),
                                 "wall_time_s": round(time.perf_counter() - self.t_wall0, 2),
-                                "cc_iterations": self.cc.iteration, "cc_best_npde": self.cc.best_npde,
+                                "cc_iterations": self.placement.cc.iteration, "cc_best_npde": self.placement.cc.best_npde,
                                 "npde_map": npde_map, "npde_true": npde_true,
                                 "robots": sorted(self.layout), "unreachable": unreachable,
                                 "map_occupied": self.map.stats()["occupied_voxels"]})
@@ -546,8 +347,8 @@ class Mission:
                 self.stop_reason = stopped
                 break
             # the fleet stands where it should: covered as CC counts it (the target less its Monte-Carlo margin)
-            if o.target_npde is not None and npde_map <= self.cc.tolerance and (
-                    mp.validation is None or npde_on(mp.validation, [s for _, s in placed]) <= self.cc.tolerance):
+            if o.target_npde is not None and npde_map <= self.placement.cc.tolerance and (
+                    mp.validation is None or npde_on(mp.validation, [s for _, s in placed]) <= self.placement.cc.tolerance):
                 self.stop_reason = "target"
                 break
             if self._out_of_time():
@@ -563,7 +364,7 @@ class Mission:
         npde_true, placed = self.achieved()
         out_of_sample = out_of_sample_npde3d(self.problem, [s for _, s in placed], seed=self.seed)
         try:
-            npde_map = self.achieved(self.map_problem().evaluator)[0]
+            npde_map = self.achieved(self.placement.map_problem().evaluator)[0]
         except MissionError:
             npde_map = 1.0
         quality = map_quality(self.map, self.problem.V, self.problem.F, box=None)
@@ -573,7 +374,7 @@ class Mission:
             "map": self.map_label, "complete": self.complete,
             "stop_reason": self.stop_reason or "interrupted",
             "sensors": [s.to_json(name) for name, s in placed],
-            "evaluations": self.evaluations, "wall_time_s": time.perf_counter() - self.t_wall0,
+            "evaluations": self.placement.evaluations, "wall_time_s": time.perf_counter() - self.t_wall0,
             "sim_time_s": self.t, "history": self.history, "seed": self.seed, "rounds": self.rounds,
             "travel_m": {r.name: round(r.travelled, 3) for r in self.robots},
             **self.world.record(),
@@ -582,7 +383,7 @@ class Mission:
             "map_stats": self.map.stats(), "map_quality": quality, "timings_s": self.timings.to_json(),
             "events": self.events,
             # CC's own structural events, [iteration, add | remove | trial | best, sensors, NPDE]
-            "cc_events": [[int(i), what, int(n), float(f)] for i, what, n, f in self.cc.events] if self.cc else [],
+            "cc_events": [[int(i), what, int(n), float(f)] for i, what, n, f in self.placement.cc.events] if self.placement.cc else [],
             "scenario": self.scenario.name, "visibility": "embree (map)",
             "samples": self.scenario.region.samples,
         }
