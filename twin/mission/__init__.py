@@ -1,7 +1,8 @@
 """The closed loop of Sec. VI-B (`twin run --map unknown`): `loop.Mission` runs it, `world.World` is the
 simulated world it runs in."""
-from .loop import Mission, parse_failures, write_mission_outputs
+from .loop import Mission, parse_failures
 from .placement_round import MissionError, useful_poses
+from .record import write_mission_outputs
 from .world import FleetRobot, World, self_filter
 
 __all__ = ["FleetRobot", "Mission", "MissionError", "World", "parse_failures", "self_filter", "useful_poses",

@@ -33,6 +33,7 @@ from ..placement.result import PlacedSensor, score_layout
 from ..placement.species import RobotCamera
 from .motion import FleetMotion
 from .placement_round import MapProblem, MissionError, PlacementRound
+from .record import draw_map_view
 from .world import FleetRobot, Timings, World
 
 import logging  # noqa: E402
@@ -143,24 +144,10 @@ class Mission:
             self.draw_map_view()
 
     def draw_map_view(self) -> None:
-        """Meshcat: the map's voxels (inside the region coloured as in Fig. 6, others grey), every working
-        robot's frustum and the NPDE on the map."""
-        from ..plant.view import COLOURS, GREY, draw_frusta, draw_map, show_npde
-        centres = self.map.occupied_centers()
-        rgb = np.tile(GREY, (len(centres), 1))
-        if self._classes is not None and len(centres):
-            res = self.map.resolution
-            index = {tuple(k): i for i, k in enumerate(np.floor(centres / res).astype(int))}
-            points, cls = self._classes
-            for c in (2, 1, 0):  # a voxel with any unseen sample shows red
-                for key in map(tuple, np.floor(points[cls == c] / res).astype(int)):
-                    i = index.get(key)
-                    if i is not None:
-                        rgb[i] = np.array(COLOURS[c]) / 255.0
-        draw_map(self.meshcat, centres, self.map.resolution, rgb)
-        draw_frusta(self.meshcat, [(self._type_of(r).camera, self._type_of(r).X_WC(r.q))
-                                   for r in self.robots if r.alive])
-        show_npde(self.meshcat, self._npde_map)
+        """Meshcat: the map (`record.draw_map_view`) with every working robot's frustum."""
+        draw_map_view(self.meshcat, self.map, self._classes, self._npde_map,
+                      [(self._type_of(r).camera, self._type_of(r).X_WC(r.q)) for r in self.robots if r.alive])
+
     def _out_of_the_way(self, goals: dict) -> dict:
         """Robots the layout does not use stay where they are, unless they stand where a layout robot must go:
         those go back to where they started (free, and apart from the other starts)."""
@@ -387,39 +374,3 @@ class Mission:
             "scenario": self.scenario.name, "visibility": "embree (map)",
             "samples": self.scenario.region.samples,
         }
-
-    def finish_recording(self) -> str | None:
-        """Meshcat's static page of the whole mission (replay.html), when there is a Meshcat."""
-        if self.visualizer is None:
-            return None
-        self.visualizer.StopRecording()
-        self.visualizer.PublishRecording()
-        return self.meshcat.StaticHtml()
-
-
-def write_mission_outputs(mission: Mission, out) -> dict:
-    """result.json, map.bt, coverage.png and views/ (on the true geometry, the robots where they stand),
-    scene.html (the final state) and replay.html (the whole mission), keeping whatever is already written."""
-    from pathlib import Path
-
-    from ..pipeline import write_json
-    from ..pipeline3d import write_pictures
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    rec = mission.record()
-    mission.map.write(out / "map.bt")
-    write_json(out / "result.json", rec)
-    _, placed = mission.achieved()
-    assigned = dict(placed)
-    view = None
-    if mission.meshcat is not None:
-        from ..plant.view import TwinView
-        view = TwinView(mission.problem, mission.meshcat)
-    if mission.meshcat is not None:
-        mission.draw_map_view()  # the final map, coloured, in scene.html and replay.html
-    write_pictures(mission.problem, [s for _, s in placed], assigned, rec["npde"], out, view=view,
-                   robots_in_coverage=True, poses={r.name: r.q for r in mission.robots})
-    html = mission.finish_recording()
-    if html:
-        (out / "replay.html").write_text(html)
-    return rec
