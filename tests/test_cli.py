@@ -53,6 +53,12 @@ BAD = {
                                     "optimiser.contribution_factor: must lie in [0, 1] (T_c = factor / n), got 1.5"),
     "refine not a yes or no": (with_(["optimiser", "refine"], "maybe"), "optimiser.refine: expected true or false"),
     "floor in one unit": (with_(["optimiser", "gamma"], [0.05]), "optimiser.gamma: must be [metres, degrees]"),
+    # what issue 17's fuzzer found: an empty vertex, a negative seed, NaN
+    "empty vertex": (with_(["region", "vertices"], [[0, 0], [], [1, 1], [0, 1]]),
+                     "region.vertices[1]: must be [x, y], got []"),
+    "negative seed": (with_(["seed"], -3), "seed: must be >= 0, got -3"),
+    "not a number": (with_(["optimiser", "stagnation_window"], float("nan")),
+                     "optimiser.stagnation_window: expected a number, got nan"),
 }
 
 

@@ -133,6 +133,9 @@ def validate(s: Scenario, *, file) -> None:
          f"each angle must lie strictly between 0 and 180 degrees, got {cam.fov_deg}")
     need(len(cam.range) == 2 and 0 <= cam.range[0] < cam.range[1], "sensors.camera.range",
          f"must be [near, far] with 0 <= near < far, got {cam.range}")
+    need(s.seed >= 0, "seed", f"must be >= 0, got {s.seed}")
+    bad = next((j for j, v in enumerate(s.region.vertices) if len(v) != 2), None)
+    need(bad is None, f"region.vertices[{bad}]", f"must be [x, y], got {s.region.vertices[bad] if bad is not None else ''}")
     problems = polygon_problems(s.region.vertices) if s.region.vertices else ["is missing"]
     need(not problems, "region.vertices", f"the polygon {problems[0] if problems else ''}")
     need(s.region.density >= 0, "region.density", f"must be >= 0 px/m², got {s.region.density}")
@@ -302,6 +305,8 @@ def validate3d(s: Scenario3d, *, file) -> None:
     def need(ok: bool, key: str, problem: str):
         if not ok:
             raise ConfigError(file, key, problem)
+
+    need(s.seed >= 0, "seed", f"must be >= 0, got {s.seed}")
 
     def camera_ok(cam: CameraSpec, key: str):
         need(cam.focal > 0, f"{key}.focal", f"must be > 0, got {cam.focal}")

@@ -115,7 +115,7 @@ def load_typed(cls, data, *, file, key: str = ""):
     if cls is float:
         if isinstance(data, bool):
             raise ConfigError(file, key, f"expected a number, got {_describe(data)}")
-        if isinstance(data, (int, float)):
+        if isinstance(data, (int, float)) and not (isinstance(data, float) and math.isnan(data)):
             return float(data)
         value = _as_float(data) if isinstance(data, str) else None  # PyYAML reads 3.0e5 as a string
         if value is not None:
