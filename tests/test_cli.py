@@ -140,3 +140,10 @@ def test_every_command_documents_its_options():
                 ["experiment", "--help"]):
         proc = subprocess.run([sys.executable, "-m", "twin", *cmd], capture_output=True, text=True)
         assert proc.returncode == 0 and "usage: twin" in proc.stdout
+
+
+def test_a_negative_seed_on_the_command_line_is_refused_with_exit_2(tmp_path, capsys):
+    with pytest.raises(SystemExit) as stop:
+        main(["run", str(ROOT / "scenarios" / "polygon2d.yaml"), "--seed", "-3", "--out", str(tmp_path / "o")])
+    assert stop.value.code == 2 and "--seed: must be >= 0, got -3" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()

@@ -8,6 +8,17 @@ from pathlib import Path
 from .typed_yaml import ConfigError
 
 
+def seed_arg(text: str) -> int:
+    """--seed: an integer >= 0 (numpy's seeds)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
+    return value
+
+
 def _scenario(args):
     from .scenario import load_scenario
     return load_scenario(args.scenario, override_text=args.scenario_text)
@@ -271,7 +282,7 @@ def make_parser() -> argparse.ArgumentParser:
     sp = sub.add_parser("run", help="optimise a layout and write DIR/result.json and DIR/layout.png")
     scenario_args(sp)
     sp.add_argument("--out", required=True, metavar="DIR", help="run folder to write")
-    sp.add_argument("--seed", type=int, default=None, help="random seed (default: the scenario's)")
+    sp.add_argument("--seed", type=seed_arg, default=None, help="random seed (default: the scenario's)")
     sp.add_argument("--algorithm", choices=("cc", "glob", "dgc", "greedy"), default=None,
                     help="override the scenario's optimiser (3D: cc or glob)")
     sp.add_argument("--map", default="unknown", metavar="unknown|known|PATH.bt",
@@ -296,7 +307,7 @@ def make_parser() -> argparse.ArgumentParser:
                     help="YAML with sensors: [{x, y, z, theta_deg}, ...] (3D: [{robot, x, y, (z,) yaw_deg}]), "
                          "or a result.json")
     sp.add_argument("--out", required=True, metavar="DIR", help="folder to write")
-    sp.add_argument("--seed", type=int, default=None, help="seed of the region's samples (default: scenario's)")
+    sp.add_argument("--seed", type=seed_arg, default=None, help="seed of the region's samples (default: scenario's)")
     sp.set_defaults(fn=cmd_evaluate)
 
     sp = sub.add_parser("experiment", help="the paper's experiments (fig3, table1, table2, table3) and the "
@@ -311,7 +322,7 @@ def make_parser() -> argparse.ArgumentParser:
     sp.add_argument("--densities", type=_densities, default="0.15,0.3,0.5",
                     help="table1: required densities in Mpx/m² (0.15,0.3,0.5)")
     sp.add_argument("--out", required=True, metavar="DIR", help="experiment folder (resumes if it exists)")
-    sp.add_argument("--seed", type=int, default=0, help="seed of the first repeat; repeat r uses seed + r")
+    sp.add_argument("--seed", type=seed_arg, default=0, help="seed of the first repeat; repeat r uses seed + r")
     sp.add_argument("--jobs", type=_positive_int, default=1, help="parallel worker processes (1)")
     sp.add_argument("--budget", type=_positive_int, default=None,
                     help="cap every run at this many candidate evaluations (DGC: iterations)")
