@@ -147,3 +147,18 @@ def test_a_negative_seed_on_the_command_line_is_refused_with_exit_2(tmp_path, ca
         main(["run", str(ROOT / "scenarios" / "polygon2d.yaml"), "--seed", "-3", "--out", str(tmp_path / "o")])
     assert stop.value.code == 2 and "--seed: must be >= 0, got -3" in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
+
+
+def test_one_horizontal_field_of_view_gives_the_vertical_one_from_the_images_aspect(tmp_path):
+    from twin.scenario import load_scenario, vertical_fov_deg
+    from twin.typed_yaml import ConfigError
+    assert vertical_fov_deg(62.0, [640, 480]) == pytest.approx(48.6, abs=0.1)  # the Kinect's data sheet
+    assert vertical_fov_deg(90.0, [100, 100]) == pytest.approx(90.0)
+    text = ("{fleet: [{type: aerial, count: 1, camera: {focal: 531.0, fov_deg: 62.0, resolution: [640, 480]}, "
+            "starts: [[2.0, -1.8, 1.0, 90.0]]}]}")
+    s = load_scenario(ROOT / "scenarios" / "single_picture.yaml", override_text=text)
+    assert s.fleet[0].camera.fov_deg == pytest.approx([62.0, vertical_fov_deg(62.0, [640, 480])])
+    # without an image size the aspect is unknown: one line naming the key and the way out
+    with pytest.raises(ConfigError, match="virtual_camera.camera.fov_deg: one angle .* needs `resolution"):
+        load_scenario(ROOT / "scenarios" / "single_picture.yaml",
+                      override_text="{virtual_camera: {camera: {fov_deg: 20}}}")

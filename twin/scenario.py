@@ -20,9 +20,17 @@ class CameraSpec:
 
     focal: float = 0.010  # focal length f
     pixel_size: list[float] = field(default_factory=lambda: [10e-6, 10e-6])  # (u, v)
-    fov_deg: list[float] = field(default_factory=lambda: [40.0, 70.0])  # (Θ, Φ), full angles, degrees
+    # (Θ, Φ), full angles, degrees; or Θ alone (horizontal), Φ then following from `resolution`'s aspect
+    fov_deg: list[float] | float = field(default_factory=lambda: [40.0, 70.0])
     range: list[float] = field(default_factory=lambda: [0.0, math.inf])  # (near, far) depth, m
     resolution: list[int] | None = None  # rendered image (width, height) in px; None: from f and fov_deg
+
+
+def vertical_fov_deg(horizontal_deg: float, resolution, pixel_size=(1.0, 1.0)) -> float:
+    """Φ = 2 atan(tan(Θ / 2) · (H v) / (W u)) for an image of W x H pixels of size (u, v): the same focal
+    length across and down."""
+    (w, h), (u, v) = resolution, pixel_size
+    return math.degrees(2 * math.atan(math.tan(math.radians(horizontal_deg) / 2) * (h * v) / (w * u)))
 
 
 def camera_from_spec(spec: CameraSpec):
@@ -128,7 +136,7 @@ def validate(s: Scenario, *, file) -> None:
     need(cam.focal > 0, "sensors.camera.focal", f"must be > 0, got {cam.focal}")
     need(len(cam.pixel_size) == 2, "sensors.camera.pixel_size", "must be [u, v]")
     need(all(v > 0 for v in cam.pixel_size), "sensors.camera.pixel_size", f"must be > 0, got {cam.pixel_size}")
-    need(len(cam.fov_deg) == 2, "sensors.camera.fov_deg", "must be [Θ, Φ]")
+    need(isinstance(cam.fov_deg, list) and len(cam.fov_deg) == 2, "sensors.camera.fov_deg", "must be [Θ, Φ]")
     need(all(0 < v < 180 for v in cam.fov_deg), "sensors.camera.fov_deg",
          f"each angle must lie strictly between 0 and 180 degrees, got {cam.fov_deg}")
     need(len(cam.range) == 2 and 0 <= cam.range[0] < cam.range[1], "sensors.camera.range",
@@ -312,6 +320,13 @@ def validate3d(s: Scenario3d, *, file) -> None:
         need(cam.focal > 0, f"{key}.focal", f"must be > 0, got {cam.focal}")
         need(len(cam.pixel_size) == 2 and all(v > 0 for v in cam.pixel_size), f"{key}.pixel_size",
              f"must be [u, v] > 0, got {cam.pixel_size}")
+        if not isinstance(cam.fov_deg, list):  # one horizontal angle: the vertical one from the image's aspect
+            need(0 < cam.fov_deg < 180, f"{key}.fov_deg", f"must lie strictly between 0 and 180 degrees, got "
+                 f"{cam.fov_deg}")
+            need(cam.resolution is not None and len(cam.resolution) == 2 and min(cam.resolution) >= 2,
+                 f"{key}.fov_deg", "one angle is the horizontal field of view; the vertical one needs "
+                 "`resolution: [width, height]` (or give both angles, [horizontal, vertical])")
+            cam.fov_deg = [cam.fov_deg, vertical_fov_deg(cam.fov_deg, cam.resolution, cam.pixel_size)]
         need(len(cam.fov_deg) == 2 and all(0 < v < 180 for v in cam.fov_deg), f"{key}.fov_deg",
              f"must be [Θ, Φ] strictly between 0 and 180 degrees, got {cam.fov_deg}")
         need(len(cam.range) == 2 and 0 <= cam.range[0] < cam.range[1], f"{key}.range",
