@@ -279,7 +279,9 @@ def make_parser() -> argparse.ArgumentParser:
     scenario_args(sp)
     sp.set_defaults(fn=cmd_check)
 
-    sp = sub.add_parser("run", help="optimise a layout and write DIR/result.json and DIR/layout.png")
+    sp = sub.add_parser("run", help="optimise a layout (3D: and run the mission) and write DIR/result.json with "
+                        "its pictures: layout.png (2D); coverage.png, views/ and scene.html (3D), map.bt and "
+                        "replay.html (unknown map)")
     scenario_args(sp)
     sp.add_argument("--out", required=True, metavar="DIR", help="run folder to write")
     sp.add_argument("--seed", type=seed_arg, default=None, help="random seed (default: the scenario's)")

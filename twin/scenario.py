@@ -204,7 +204,8 @@ class BoxSpec:
 
 @dataclass
 class ModelSpec:
-    """A model file welded to the world: SDF/URDF, or an OBJ mesh (with vertex normals)."""
+    """A model file welded to the world: SDF/URDF, an OBJ mesh (vertex normals optional: twin computes face
+    normals for a file without them) or a glTF/glb mesh."""
 
     file: str = ""  # package://twin_models/... or a path relative to the scenario file
     name: str = ""  # model instance name (default: from the file)
