@@ -120,6 +120,8 @@ class ClearanceChecker:
         import coal
         key = (kind, round(float(inflate), 9))
         if key not in self._bodies:
+            if len(self._bodies) >= 64:  # `clearance` bisects over many sizes: keep the cache small
+                self._bodies.clear()
             self._bodies[key] = coal.CollisionObject(body_shape(kind, inflate), transform(np.eye(3), np.zeros(3)))
         body = self._bodies[key]
         body.setTransform(transform(np.eye(3), body_position(kind, params, inflate)))  # round bodies: yaw-free
