@@ -16,7 +16,7 @@ from scipy.spatial import cKDTree
 
 from ..motion.deconflict import prioritised_schedule, robot_distance, robot_distances
 from ..motion.planner import MapWorld, plan_path
-from ..motion.trajectory import braking_trajectory, trapezoid_trajectory
+from ..motion.trajectory import Trajectory, braking_trajectory, trapezoid_trajectory
 from ..plant.bodies import ROBOT_RADIUS
 from .world import FleetRobot
 
@@ -329,7 +329,10 @@ class FleetMotion:
                     del trajs[name]
                     if name in braking:
                         stopped.append(name)
-            self.world.simulate({**trajs, **finished})  # a robot that just arrived follows its ending to the goal
+            # a robot that just arrived follows its ending to the goal; one the guard holds stands where it is held
+            now = self.world.t
+            self.world.simulate({**{n: Trajectory.hold(t.kind, t.value(now), now) if n in held else t
+                                    for n, t in trajs.items()}, **finished})
             for name in stopped:  # at rest after braking: plan again
                 braking.discard(name)
                 replan(name)

@@ -137,8 +137,9 @@ class World:
     def check_collisions(self) -> None:
         """Against the true geometry, exactly, over each robot's move since the last check (taken straight: at
         most speed x step_s on a smooth trajectory): each robot's body with the environment (`swept_free`), and
-        every pair of robots, their distance at the moves' midpoints less half of each move. Nothing is missed,
-        and a contact may be counted up to half a move (≤ 2.5 cm at 0.5 m/s and 0.1 s) early."""
+        every pair of robots, their distance at the moves' midpoints less half of each move. Nothing is missed
+        but the path's bow off its chord (a dt² / 8: 0.6 mm at 0.5 m/s² and 0.1 s), and a contact may be
+        counted up to half a move (≤ 2.5 cm at 0.5 m/s and 0.1 s) early."""
         checker, touching = self.problem.checker, set()
         last = {r.name: self._checked_at.get(r.name, r.q) for r in self.robots}
         for r in self.robots:

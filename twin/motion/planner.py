@@ -406,7 +406,7 @@ def lattice_path(world: MapWorld, kind: str, start, goal, lo, hi, h: float) -> l
     pairs = []
     for di, dj in ((1, 0), (0, 1), (1, 1), (1, -1)):
         a = index[max(0, -di):free.shape[0] - max(0, di), max(0, -dj):free.shape[1] - max(0, dj)]
-        b = index[max(0, di):free.shape[0] + min(0, di) or None, max(0, dj):free.shape[1] + min(0, dj) or None]
+        b = index[max(0, di):free.shape[0] + min(0, di), max(0, dj):free.shape[1] + min(0, dj)]
         both = (a >= 0) & (b >= 0)
         pairs.append(np.stack([a[both], b[both]], axis=1))
     tree = cKDTree(nodes[2:])

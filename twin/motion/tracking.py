@@ -35,7 +35,7 @@ def computed_acceleration(q_d, v_d, a_d, q, v, a_max: np.ndarray) -> np.ndarray:
 def speed_limited(a: np.ndarray, v: np.ndarray, v_max: float) -> np.ndarray:
     """`a` (translation) without its component along v when |v| >= v_max: the robot gets no faster."""
     speed = float(np.linalg.norm(v))
-    if speed < v_max or speed == 0.0:
+    if speed < v_max:
         return a
     u = v / speed
     return a - max(0.0, float(a @ u)) * u
@@ -98,6 +98,7 @@ class FleetController(LeafSystem):
             v_max, a_max, w_max, alpha_max = self._limits[joints.name]
             caps = np.append(np.full(len(vi) - 1, a_max), alpha_max)
             a = computed_acceleration(q_d, v_d, a_d, qi, vi, caps)
+            a[:-1] *= min(1.0, a_max / max(float(np.linalg.norm(a[:-1])), 1e-12))  # |a| <= a_max, not per axis
             a[:-1] = speed_limited(a[:-1], vi[:-1], v_max)
             if abs(vi[-1]) >= w_max and a[-1] * vi[-1] > 0:
                 a[-1] = 0.0
@@ -120,7 +121,8 @@ def tracking_limits(mission_spec, kinds: dict[str, str]) -> dict:
 class SimulatedFleet:
     """One Drake Simulator over the twin's whole diagram: the robots start at `starts` (name -> q), follow the
     trajectories `follow` gives them, and `advance` steps the plant and returns where they are. It keeps each
-    robot's tracking error, |p - p_d| of its position while a trajectory moves it."""
+    robot's tracking error |p - p_d| of its position: the largest over the run, and its RMS while a trajectory
+    moves it."""
 
     def __init__(self, twin, starts: dict):
         from pydrake.systems.analysis import Simulator
@@ -136,6 +138,7 @@ class SimulatedFleet:
                 self._controller.set_reference(r.name, Trajectory.hold(r.type, starts[r.name]))
         self._error_max = {name: 0.0 for name in starts}
         self._error_sq, self._error_n = dict.fromkeys(starts, 0.0), dict.fromkeys(starts, 0)
+        self._stopping: dict = {}  # the braking trajectory a robot whose plan was withdrawn follows
         self.simulator.Initialize()
 
     def follow(self, name: str, trajectory) -> None:
@@ -146,14 +149,16 @@ class SimulatedFleet:
         return {name: q[j.q] for name, j in self._joints.items()}
 
     def advance(self, t: float, moving=()) -> dict:
-        """Simulate up to time t; robots not in `moving` whose trajectory has not ended stop where they are
-        (braking at their limits). Returns name -> q of every robot."""
-        from .trajectory import Trajectory
+        """Simulate up to time t; robots not in `moving` whose trajectory has not ended brake to rest along it
+        at their acceleration limit (`braking_trajectory`). Returns name -> q of every robot."""
+        from .trajectory import braking_trajectory
         now = self.context.get_time()
-        for name, q in self.poses().items():
+        for name in self._error_max:
             ref = self._controller.reference(name)
-            if name not in moving and ref is not None and ref.end_time() > now and name in self._error_max:
-                self._controller.set_reference(name, Trajectory.hold(ref.kind, self._stop(name, q), now))
+            if name not in moving and ref.end_time() > now and ref is not self._stopping.get(name):
+                stop = braking_trajectory(ref, now, self._controller.limits(name)[1])  # along its path
+                self._stopping[name] = stop
+                self._controller.set_reference(name, stop)
         self.simulator.AdvanceTo(t)
         poses = self.poses()
         for name in self._error_max:
@@ -164,14 +169,6 @@ class SimulatedFleet:
                 self._error_sq[name] += e * e
                 self._error_n[name] += 1
         return poses
-
-    def _stop(self, name: str, q: np.ndarray) -> np.ndarray:
-        """Where a robot moving at v comes to rest braking at its limits: q + v|v| / 2a (each coordinate)."""
-        plant = self._twin.plant
-        v = plant.GetVelocities(plant.GetMyContextFromRoot(self.context))[self._joints[name].v]
-        _, a_max, _, alpha_max = self._controller.limits(name)
-        caps = np.append(np.full(len(v) - 1, a_max), alpha_max)
-        return q + v * np.abs(v) / (2.0 * caps)
 
     def tracking(self) -> dict:
         """name -> {max_m, rms_m}: the largest position error, and its RMS while the robot was moving."""

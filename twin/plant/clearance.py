@@ -153,8 +153,8 @@ class ClearanceChecker:
 
     def swept_free(self, kind: str, a, b, *, need: float | None = None) -> bool:
         """`free` on the whole straight move from `a` to `b`: the body at the midpoint grown by half the move
-        contains the body at every point of the way (the bodies are round, so yaw does not matter). Nothing is
-        missed; a contact may be reported up to half the move early."""
+        contains the body at every point of the way (the bodies are round, so yaw does not matter). Nothing on
+        the straight move is missed; a contact may be reported up to half the move early."""
         a, b = np.asarray(a, float), np.asarray(b, float)
         d = 3 if BODIES[kind].shape == "sphere" else 2
         mid = a.copy()
