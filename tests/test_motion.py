@@ -176,6 +176,14 @@ def test_a_narrow_gap_the_roadmap_misses_is_found_on_the_lattice():
     np.testing.assert_allclose(path[-1], goal[:2])
 
 
+def test_a_lattice_one_row_high_still_joins_its_ends(door_world):
+    from twin.motion.planner import lattice_path
+    start, goal = np.array([-2.0, -2.0]), np.array([2.0, -2.0])
+    path = lattice_path(door_world, "ground", start, goal, [-2.0, -2.0], [2.0, -2.0], RES)  # a single row
+    assert path is not None and np.allclose(path[0], start) and np.allclose(path[-1], goal)
+    assert all(abs(p[1] + 2.0) < 1e-9 for p in path)
+
+
 def test_a_start_within_the_clearance_is_left_by_the_shortest_straight_move(door_world):
     start = np.array([-2.0, -0.35])  # 0.07 m from the wall's voxels: inside the 0.1 m clearance
     assert not door_world.free("ground", start)
