@@ -74,3 +74,18 @@ def test_a_robot_whose_plan_is_withdrawn_brakes_to_a_stop_where_it_is(museum_twi
     # overshoot as it settles (under a millimetre)
     assert xs[-1] == pytest.approx(x_then + 0.16, abs=0.005)
     assert np.diff(xs).min() > -1e-3
+
+
+def test_a_drone_whose_plan_is_withdrawn_at_full_speed_brakes_along_its_path(museum_twin):
+    # v / a = 1 (0.5 m/s, 0.5 m/s²): a stop point with no braking profile would coast first; along the
+    # path at a_max it comes to rest v² / 2a = 0.25 m on, at the plan's height
+    twin = museum_twin
+    aerial = next(r for r in twin.robots if r.type == "aerial")
+    fleet = SimulatedFleet(twin, {aerial.name: [-3.0, 0.0, 1.5, 0.0]})
+    fleet.follow(aerial.name, trapezoid_trajectory([[-3, 0, 1.5], [3, 0, 1.5]], v_max=0.5, a_max=0.5,
+                                                   yaw_start=0.0, yaw_goal=0.0, yaw_rate_max=1.0))
+    for t in np.arange(0.1, 4.05, 0.1):  # cruising at 0.5 m/s from 1 s on
+        q_then = fleet.advance(t, moving={aerial.name})[aerial.name]
+    Q = np.array([fleet.advance(t)[aerial.name] for t in np.arange(4.1, 10.0, 0.1)])
+    assert Q[-1, 0] == pytest.approx(q_then[0] + 0.25, abs=0.01)
+    assert np.diff(Q[:, 0]).min() > -1e-3 and np.abs(Q[:, 1:3] - [0.0, 1.5]).max() < 1e-3
