@@ -430,10 +430,10 @@ def fleet_bound(problem: Problem3D, *, candidates: int = 1000, seed: int = 0, la
     if math.isinf(problem.evaluator.combination.p):
         solved.append(programme.solve_max_fusion())
     layouts_found = [[PlacedSensor(t, q) for t, q in out["chosen"]] for out in solved]
+    # scoring a layout sets its robots' contributions (eq. 11), which (6) below reads
     scores = [score_layout(problem.evaluator, layout) if layout else 1.0 for layout in layouts_found]
     best = int(np.argmin(scores))
     layout, chosen = layouts_found[best], solved[best]["chosen"]
-    score_layout(problem.evaluator, layout)  # sets its robots' contributions
     bound = max(out["bound"] for out in solved)
     o = problem.scenario.optimiser
     t_c = o.contribution_factor / max(1, len(layout))

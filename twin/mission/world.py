@@ -18,7 +18,7 @@ from ..motion.tracking import SimulatedFleet
 from ..motion.trajectory import trapezoid_trajectory
 from ..perception.cloud import depth_image_to_cloud_W
 from ..perception.lidar import planar_scan_W
-from ..plant.bodies import ROBOT_RADIUS
+from ..plant.bodies import BODIES, ROBOT_RADIUS
 
 
 @dataclass
@@ -52,7 +52,7 @@ def self_filter(p_WP: np.ndarray, robots: list[FleetRobot], margin: float = 0.1)
     for r in robots:
         radius = ROBOT_RADIUS[r.kind] + margin
         if r.kind == "ground":
-            near = (np.linalg.norm(p_WP[:, :2] - r.q[:2], axis=1) < radius) & (p_WP[:, 2] < 0.5 + margin)
+            near = (np.linalg.norm(p_WP[:, :2] - r.q[:2], axis=1) < radius) & (p_WP[:, 2] < BODIES["ground"].height + margin)
         else:
             near = np.linalg.norm(p_WP - r.q[:3], axis=1) < radius
         keep &= ~near
