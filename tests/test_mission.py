@@ -176,12 +176,11 @@ def test_bad_mission_arguments_give_one_line_and_status_2(tmp_path, capsys, argv
 
 
 def test_the_guard_sees_a_standing_robot_within_braking_distance_ahead_and_no_other():
-    from types import SimpleNamespace
-    from twin.mission.motion import FleetMotion
+    from functools import partial
+    from twin.mission.guard import bump_ahead
     from twin.motion.trajectory import trapezoid_trajectory
     from twin.plant.bodies import ROBOT_RADIUS
-    motion = FleetMotion.__new__(FleetMotion)  # the guard needs only the mission's limits
-    motion.spec = SimpleNamespace(acceleration=0.5, step_s=0.1, robot_margin=0.15)
+    ahead = partial(bump_ahead, acceleration=0.5, step_s=0.1, robot_margin=0.15)  # the guard needs only the limits
     a = FleetRobot("a", "ground", None, None, np.array([0.0, 0.0, 0.0]))
     traj = trapezoid_trajectory([[0, 0], [10, 0]], v_max=0.4, a_max=0.5, yaw_start=0.0, yaw_goal=0.0,
                                 yaw_rate_max=1.0)
@@ -192,15 +191,40 @@ def test_the_guard_sees_a_standing_robot_within_braking_distance_ahead_and_no_ot
     def standing_at(x, y=0.0):
         return [FleetRobot("b", "ground", None, None, np.array([a.q[0] + gap + x, y, 0.0]))]
 
-    assert motion._bump_ahead(a, traj, t, standing_at(0.3))  # 0.3 m ahead: within 0.4 m, less the guard
-    assert not motion._bump_ahead(a, traj, t, standing_at(0.6))  # beyond what it covers before it could stop
-    assert not motion._bump_ahead(a, traj, t, standing_at(0.3, y=1.0))  # beside the path
-    assert not motion._bump_ahead(a, trapezoid_trajectory([[1.04, 0]], v_max=0.4, a_max=0.5, yaw_start=0.0,
-                                                          yaw_goal=0.0, yaw_rate_max=1.0), 0.0, standing_at(0.3))
+    assert ahead(a, traj, t, standing_at(0.3))  # 0.3 m ahead: within 0.4 m, less the guard
+    assert not ahead(a, traj, t, standing_at(0.6))  # beyond what it covers before it could stop
+    assert not ahead(a, traj, t, standing_at(0.3, y=1.0))  # beside the path
+    assert not ahead(a, trapezoid_trajectory([[1.04, 0]], v_max=0.4, a_max=0.5, yaw_start=0.0, yaw_goal=0.0,
+                                             yaw_rate_max=1.0), 0.0, standing_at(0.3))
+
+
+def test_a_ground_robot_is_blocked_by_mapped_voxels_at_its_height_only():
+    # the body is a cylinder from the floor tolerance to its top (BODIES): the floor's voxel layer and voxels
+    # above the body never block it, one beside the path at any height in between does, exactly in the plane
+    from types import SimpleNamespace
+    from twin.mission.guard import blocked_ahead, obstacle_trees
+    from twin.motion.trajectory import trapezoid_trajectory
+    from twin.plant.bodies import BODIES
+    res, body = 0.1, BODIES["ground"]
+    a = FleetRobot("a", "ground", SimpleNamespace(clearance=0.1), None, np.zeros(3))
+    traj = trapezoid_trajectory([[0, 0], [4, 0]], v_max=0.4, a_max=0.5, yaw_start=0.0, yaw_goal=0.0,
+                                yaw_rate_max=1.0)
+    need = body.radius + 0.05 + 0.5 * res  # body, half the clearance, half a voxel
+
+    def blocked(x, y, z):
+        trees = obstacle_trees(np.array([[x, y, z]]), res)
+        return blocked_ahead(a, traj, 0.0, trees["ground"], res)
+
+    assert not blocked(2.0, 0.0, 0.5 * res)  # the floor's layer
+    assert not blocked(2.0, 0.0, body.height + 0.5 * res + 0.01)  # a cell wholly above the body
+    for z in (1.5 * res, 0.5 * body.height, body.height):
+        assert blocked(2.0, need - 0.01, z) and not blocked(2.0, need + 0.01, z)  # at knee, waist and top height
+    assert not blocked(-1.0, 0.0, 0.25)  # behind where it starts: t runs forward only
+    assert obstacle_trees(np.zeros((0, 3)), res) == {"ground": None, "aerial": None}
 
 
 def test_a_cycle_of_goals_is_found_and_no_chain_is_taken_for_one():
-    from twin.mission.motion import goal_cycle
+    from twin.mission.planning import goal_cycle
     at = {"a": "b", "b": "c", "c": "a", "d": "a"}  # a's goal is where b stands, ...; d waits on a: no cycle
     cycle = goal_cycle({n: None for n in at}, lambda x, y: at[x] == y)
     assert sorted(cycle) == ["a", "b", "c"]
@@ -219,6 +243,6 @@ def test_three_ground_robots_that_trade_places_in_a_ring_all_get_there():
     goals = {g[0].name: g[1].q.copy(), g[1].name: g[2].q.copy(), g[2].name: g[0].q.copy()}
     assert mission.motion.move(goals) == []
     for name, goal in goals.items():
-        np.testing.assert_allclose(mission.motion._by_name[name].q[:2], goal[:2], atol=0.01)
+        np.testing.assert_allclose(mission.motion.by_name[name].q[:2], goal[:2], atol=0.01)
     assert any(e["event"] == "goal-cycle" for e in mission.events)
     assert mission.world.collisions == {"robot_environment": 0, "robot_robot": 0}

@@ -264,7 +264,7 @@ class Mission:
             z = p_WV[2] + (ahead - back) * z_V[2] / max(np.linalg.norm(z_V[:2]), 1e-9)
             params = np.array([xy[0], xy[1], yaw]) if t.kind == "ground" else np.array([xy[0], xy[1], z, yaw])
             params = np.clip(params, t.lower, t.upper)
-            if self.motion.planning_world().free(t.kind, params):
+            if self.motion.planner.planning_world().free(t.kind, params):
                 return params
         return None
 
@@ -297,7 +297,7 @@ class Mission:
             if last and self.placement.cc.best_layout:  # the last move: to the refined incumbent, as a known map's run
                 sensors, species = self.placement.refined(evaluator), {}
             goals = self.placement.pick_goals(sensors, evaluator)
-            self.motion.no_path = set()
+            self.motion.planner.no_path = set()
             moves = {name: s.params for name, s in goals.items()}
             moves.update(self._out_of_the_way(moves))
             unreachable = [n for n in self.motion.move(moves) if n in goals]
@@ -306,7 +306,7 @@ class Mission:
                 r = self._by_name[name]
                 self.events.append({"t": round(self.t, 2), "event": "unreachable", "robot": name,
                                     "goal": [round(float(v), 3) for v in goals[name].params]})
-                if name not in self.motion.no_path:
+                if name not in self.motion.planner.no_path:
                     continue  # it could not be scheduled or waited too long: the pose itself may be fine
                 self.placement.blocked.setdefault(r.kind, []).append(goals[name].params[:-1].copy())
                 sp = species.get(id(goals[name]))

@@ -137,9 +137,9 @@ class PlacementRound:
             if np.linalg.norm(q[:len(p)] - p) < BLOCKED_RADIUS:
                 return False
         for r in self.robots:  # a failed robot is an obstacle where it stopped (as the planner sees it)
-            if not r.alive and robot_distance(kind, q, r.kind, r.q) < self.motion.keep_off(kind):
+            if not r.alive and robot_distance(kind, q, r.kind, r.q) < self.motion.planner.keep_off(kind):
                 return False
-        return self.motion.planning_world().free(kind, q)
+        return self.motion.planner.planning_world().free(kind, q)
 
     def map_problem(self) -> MapProblem:
         """The region and evaluator of the current map (samples re-drawn per map revision, seeded)."""

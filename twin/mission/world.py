@@ -19,6 +19,7 @@ from ..motion.trajectory import trapezoid_trajectory
 from ..perception.cloud import depth_image_to_cloud_W
 from ..perception.lidar import planar_scan_W
 from ..plant.bodies import BODIES, ROBOT_RADIUS
+from ..plant.clearance import CLEARANCE_CAP
 
 
 @dataclass
@@ -71,7 +72,7 @@ class World:
         self.context = self.fleet.context
         self.visualizer = problem.twin.visualizer
         self.collisions = {"robot_environment": 0, "robot_robot": 0}
-        self.min_clearance: dict = {}  # each robot's least distance to the true geometry (capped at 0.5 m)
+        self.min_clearance: dict = {}  # each robot's least distance to the true geometry (at most CLEARANCE_CAP)
         self.min_robot_distance = math.inf
         self._touching: set = set()
         self._checked_at: dict = {}  # each robot's pose at the last collision check
@@ -145,9 +146,9 @@ class World:
         for r in self.robots:
             if not checker.swept_free(r.kind, last[r.name], r.q, need=ROBOT_RADIUS[r.kind]):
                 touching.add((r.name,))
-            if r.alive:
-                self.min_clearance[r.name] = min(self.min_clearance.get(r.name, math.inf),
-                                                 checker.clearance(r.kind, r.q))
+            if r.alive:  # capped at the least so far: one query while the robot is farther than that
+                least = self.min_clearance.get(r.name, CLEARANCE_CAP)
+                self.min_clearance[r.name] = min(least, checker.clearance(r.kind, r.q, cap=least))
         mid = {r.name: (np.asarray(last[r.name], float) + r.q) / 2 for r in self.robots}
         half = {r.name: 0.5 * float(np.linalg.norm(r.q[:-1] - np.asarray(last[r.name], float)[:-1]))
                 for r in self.robots}

@@ -19,6 +19,7 @@ from .diagram import Twin, pose_robots, robot_frame_ids
 # m: the ground robot's body starts this far above z = 0, what a real base clears (1-2 cm); anything lower (a
 # floor, a mat, a cable) is not an obstacle, and anything higher is
 FLOOR_TOLERANCE = 0.02
+CLEARANCE_CAP = 0.5  # m: `clearance` reports at most this (farther is far enough for every record)
 
 
 def coal_geometry(shape):
@@ -137,7 +138,7 @@ class ClearanceChecker:
         self._manager.collide(self._body(kind, params, need - ROBOT_RADIUS[kind]), result)
         return not result.data.result.isCollision()
 
-    def clearance(self, kind: str, params, *, cap: float = 0.5, tol: float = 0.002) -> float:
+    def clearance(self, kind: str, params, *, cap: float = CLEARANCE_CAP, tol: float = 0.002) -> float:
         """How far the robot's bare body at `params` is from the environment, to `tol` (bisection on `free`;
         the body grows sideways and up, never into the floor), at most `cap`; 0 when it touches."""
         r = ROBOT_RADIUS[kind]
