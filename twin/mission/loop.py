@@ -1,8 +1,8 @@
 """The digital twin's closed loop in an initially unknown environment (Sec. VI-B, VII; `twin run --map unknown`).
 
-The Drake simulation plays the real world: robots are posed kinematically along their trajectories, their
-RgbdSensors render depth images of the true scene, and those images (with Kinect noise) are the only way the
-fleet learns the environment. The loop is the paper's:
+The Drake simulation plays the real world: one Simulator advances the fleet, each robot's joints driven along
+its planned trajectory by a controller (`World`), their RgbdSensors render depth images of the
+true scene, and those images (with Kinect noise) are the only way the fleet learns the environment. The loop is the paper's:
 
 1. every robot captures where it starts (a turn on the spot), then one robot goes to the virtual camera's
    position and acquires an initial model;
@@ -31,30 +31,19 @@ from ..pipeline import npde_on
 from ..pipeline3d import KeepApart, Problem3D, out_of_sample_npde3d, robot_start
 from ..placement.result import PlacedSensor, score_layout
 from ..placement.species import RobotCamera
+from .exploration import Exploration
+from .faults import Faults
 from .motion import FleetMotion
-from .placement_round import MapProblem, MissionError, PlacementRound
-from .record import draw_map_view
+from .placement_round import MissionError, PlacementRound
+from .record import draw_map_view, map_classes
 from .world import FleetRobot, Timings, World
+
 
 import logging  # noqa: E402
 
 # pydrake logs through Python's logging; SceneGraphCollisionChecker says "Allocating contexts" at every build
 logging.getLogger("drake").setLevel(logging.WARNING)
 
-
-
-def parse_failures(texts) -> list[tuple[str, float]]:
-    """`ROBOT@T` (sim seconds) -> [(robot, T)]; ValueError with the offending text."""
-    out = []
-    for text in texts or []:
-        name, sep, t = text.partition("@")
-        try:
-            if not sep or not name:
-                raise ValueError
-            out.append((name, float(t)))
-        except ValueError:
-            raise ValueError(f"--fail {text!r}: expected ROBOT@SECONDS, e.g. aerial_0@30") from None
-    return out
 
 
 class Mission:
@@ -68,7 +57,6 @@ class Mission:
         self.rng = np.random.default_rng([seed, 4])
         self.map = initial_map or OccupancyMap(self.spec.map_resolution, max_range=self._max_range())
         self.map_label = map_label
-        self.failures = sorted(failures, key=lambda f: f[1])
         self.log = log or (lambda *_: None)
         twin = problem.twin
         self.robots = []
@@ -79,13 +67,11 @@ class Mission:
             self.robots.append(FleetRobot(r.name, r.type, r.spec, r, np.asarray(q, float)))
         self._home = {r.name: r.q.copy() for r in self.robots}  # the starts: free, and apart from each other
         self._by_name = {r.name: r for r in self.robots}
-        names = {r.name for r in self.robots}
-        for name, _ in self.failures:
-            if name not in names:
-                raise ValueError(f"--fail {name}: no such robot (fleet: {', '.join(sorted(names))})")
         self.t_wall0 = time.perf_counter()
         self.timings = Timings()
         self.events: list[dict] = []
+        self.faults = Faults(failures, self.robots, events=self.events, log=self.log,
+                             on_failure=lambda name: self.layout.pop(name, None))
         self.world = World(problem, self.robots, rng=self.rng, events=self.events, timings=self.timings)
         self.rounds: list[dict] = []
         self.history: list[list[float]] = []
@@ -103,6 +89,9 @@ class Mission:
                                   meshcat=meshcat if self.live else None)
         self.placement = PlacementRound(problem, self.map, self.world, self.motion, seed=seed,
                                         apart_rule=self._apart_rule, events=self.events, timings=self.timings)
+        self.exploration = Exploration(problem, self.world, self.motion, self.placement, sense=self._sense,
+                                       capture=self.capture, turn=self._turn, type_of=self._type_of,
+                                       events=self.events, log=self.log)
         self._classes = None  # (sample points, Fig. 6 class) of the last evaluation on the map, for the view
         self._npde_map = 1.0
         self.visualizer = twin.visualizer
@@ -179,15 +168,7 @@ class Mission:
         return layout
 
     def _inject_faults(self, trajs: dict) -> None:
-        while self.failures and self.failures[0][1] <= self.t:
-            name, t_fail = self.failures.pop(0)
-            r = self._by_name[name]
-            if r.alive:
-                r.alive = False
-                trajs.pop(name, None)  # it stops where it is and its sensor goes dark
-                self.layout.pop(name, None)
-                self.events.append({"t": round(self.t, 2), "event": "failure", "robot": name})
-                self.log(f"  t={self.t:.1f} s: {name} failed; the others re-optimise")
+        self.faults.inject(self.t, trajs)
 
     def _turn(self, turns: dict) -> None:
         self.world.turn(turns, math.radians(self.spec.yaw_rate_deg))
@@ -205,68 +186,10 @@ class Mission:
             placed.append((name, PlacedSensor(t, r.q.copy())))
         return score_layout(evaluator, [s for _, s in placed]), placed
 
-    def _remember_classes(self, mp: MapProblem, placed) -> None:
-        from ..figures import coverage_classes
-        densities = [mp.evaluator.density(s.as_sensor()) for _, s in placed]
-        combined = mp.evaluator.combined(densities) if densities else np.zeros(mp.region.size)
-        self._classes = (mp.region.points_W, coverage_classes(mp.region.required, combined))
-        self._npde_map = mp.evaluator.npde_of_densities(densities) if densities else 1.0
-
     # --- the loop ------------------------------------------------------------------------------------------
     def explore(self) -> None:
-        """Alg. step 0 of Sec. VI-B: all robots look around where they start, then one goes to s_v's position."""
-        yaw_step = math.pi / 4
-        for _ in range(8):
-            self._turn({r.name: yaw_step for r in self.robots if r.alive})
-            self.capture()
-            self._publish()
-        p_WV = self.problem.X_WV[:3, 3]
-        z_V = self.problem.X_WV[:3, 2]
-        yaw = math.atan2(z_V[1], z_V[0]) % (2 * math.pi)
-        alive = [r for r in self.robots if r.alive]
-        if not alive:
-            return
-        explorer = min(alive, key=lambda r: (r.kind != "aerial", np.linalg.norm(r.q[:2] - p_WV[:2])))
-        t = self._type_of(explorer)
-        # At s_v first (or as near as the robot fits, behind it along its axis). A virtual camera may stand
-        # farther from its subject than a Kinect reaches (the car door: 9 m against 5 m): while the map shows
-        # nothing in its view, the explorer walks on along the virtual camera's axis, 2.5 m at a time.
-        for k, ahead in enumerate([0.0, 2.5, 5.0, 7.5, 10.0]):
-            if k and self._region_mapped():
-                break
-            goal = self._explore_goal(t, p_WV, z_V, yaw, ahead)
-            self.events.append({"t": round(self.t, 2), "event": "explore", "robot": explorer.name,
-                                "goal": None if goal is None else [round(float(v), 3) for v in goal]})
-            if goal is not None:
-                where = "the virtual camera's position" if ahead == 0 else f"{ahead:.1f} m along its axis"
-                self.log(f"  t={self.t:.1f} s: {explorer.name} goes to {where}")
-                if self.motion.move({explorer.name: goal}):
-                    self.log(f"  {explorer.name} could not reach it; mapping from where it stopped")
-            for pan in (-0.4, 0.8, -0.4):  # a glance to each side and back
-                self._turn({explorer.name: pan} if explorer.alive else {})
-                self.capture([explorer])
-            if not explorer.alive or self._out_of_time():
-                break
-
-    def _region_mapped(self) -> bool:
-        try:
-            self.placement.map_problem()
-            return True
-        except MissionError:
-            return False
-
-    def _explore_goal(self, t: RobotCamera, p_WV, z_V, yaw: float, ahead: float):
-        """A free pose on the virtual camera's axis `ahead` m in front of it, or the nearest free one behind
-        that point along the axis (within 3 m), or None."""
-        axis = z_V[:2] / max(np.linalg.norm(z_V[:2]), 1e-9)
-        for back in np.arange(0.0, 3.0, 0.25):
-            xy = p_WV[:2] + (ahead - back) * axis
-            z = p_WV[2] + (ahead - back) * z_V[2] / max(np.linalg.norm(z_V[:2]), 1e-9)
-            params = np.array([xy[0], xy[1], yaw]) if t.kind == "ground" else np.array([xy[0], xy[1], z, yaw])
-            params = np.clip(params, t.lower, t.upper)
-            if self.motion.planner.planning_world().free(t.kind, params):
-                return params
-        return None
+        """Alg. step 0 of Sec. VI-B (`Exploration`)."""
+        self.exploration.run()
 
     def run(self) -> dict:
         o = self.scenario.optimiser
@@ -319,7 +242,7 @@ class Mission:
             self.placement.handle_failures()
             mp = self.placement.map_problem()
             npde_map, placed = self.achieved(mp.evaluator)
-            self._remember_classes(mp, placed)
+            self._classes, self._npde_map = map_classes(mp.evaluator, mp.region, [s for _, s in placed])
             npde_true, _ = self.achieved()
             self.history.append([self.placement.evaluations, npde_map])
             self.rounds.append({"round": k + 1, "sim_time_s": round(self.t, 2),

@@ -26,6 +26,16 @@ def draw_map_view(meshcat, occ_map, classes, npde_map: float, frusta) -> None:
     show_npde(meshcat, npde_map)
 
 
+def map_classes(evaluator, region, sensors) -> tuple[tuple, float]:
+    """((sample points, Fig. 6 class), NPDE) of `sensors` (PlacedSensor) on a map's region and evaluator: what
+    `draw_map_view` colours and prints."""
+    from ..figures import coverage_classes
+    densities = [evaluator.density(s.as_sensor()) for s in sensors]
+    combined = evaluator.combined(densities) if densities else np.zeros(region.size)
+    npde = evaluator.npde_of_densities(densities) if densities else 1.0
+    return (region.points_W, coverage_classes(region.required, combined)), npde
+
+
 def replay_html(visualizer, meshcat) -> str | None:
     """Meshcat's static page of the whole mission (replay.html), when there is a Meshcat."""
     if visualizer is None:
