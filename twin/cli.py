@@ -51,15 +51,38 @@ def _warn(rec: dict, scenario) -> None:
 
 
 def cmd_check(args) -> int:
+    """Validate completely (every problem at once, `main`), then say what a run can expect: the part of the
+    region box the virtual camera sees, the floor, the fleet's bound; the free space as a PNG on request."""
     from .scenario import Scenario3d, scenario_summary
     scenario = _scenario(args)
-    if isinstance(scenario, Scenario3d):  # complete validation: build the diagram and draw the region
-        from .pipeline3d import build_problem3d
-        problem = build_problem3d(scenario, seed=scenario.seed, file=args.scenario)
-        print(f"ok: {scenario_summary(scenario)}; diagram built, {len(problem.F)} triangles, "
-              f"{problem.region.size} samples")
+    if not isinstance(scenario, Scenario3d):
+        print(f"ok: {scenario_summary(scenario)}")
         return 0
-    print(f"ok: {scenario_summary(scenario)}")
+    from .checks import draw_free_space, region_seen_fraction
+    from .free_space import floor_height
+    from .pipeline3d import build_problem3d, fleet_bound
+    p = build_problem3d(scenario, seed=scenario.seed, file=args.scenario)
+    print(f"ok: {scenario_summary(scenario)}; diagram built, {len(p.F)} triangles, {p.region.size} samples")
+    rg = scenario.region
+    if rg.box is not None and not rg.all_surfaces:
+        seen = region_seen_fraction(p.scene, p.V, p.F, p.virtual_camera, p.X_WV, rg.box)
+        print(f"region: the virtual camera sees {seen:.0%} of the surface inside region.box" +
+              ("" if seen >= 0.99 else "; the samples lie on that part only (region.all_surfaces: true requires "
+               "all of it)"))
+    floor = floor_height(p.scene, p.V, p.F, below=float(p.V[:, 2].min()) + 3.0)
+    if floor is not None and any(t.kind == "ground" for t in p.types):
+        print(f"floor: z = {floor:.3f}" + ("" if abs(floor) <= 0.01 else " (ground robots stand on z = 0: move the "
+                                             f"model by {-floor:+.3f} m in z, with the region and the virtual camera)"))
+    if args.bound:
+        b = fleet_bound(p, candidates=args.bound_candidates, time_limit=60.0)
+        target = scenario.optimiser.target_npde
+        print(f"bound: no layout of this fleet gets below NPDE {b['bound_npde']:.4f} on these samples (best "
+              f"layout found {b['layout_npde']:.4f}, {args.bound_candidates} candidate poses per robot type)" +
+              ("" if target is None or b["bound_npde"] <= target else
+               f"; the target {target} is out of this fleet's reach: add robots or lower region.density"))
+    if args.free_space:
+        draw_free_space(p, args.free_space)
+        print(f"free space: {args.free_space}")
     return 0
 
 
@@ -275,8 +298,14 @@ def make_parser() -> argparse.ArgumentParser:
         sp.add_argument("--scenario-text", metavar="YAML", default=None,
                         help='YAML merged on top of the file, e.g. "{region: {density: 150000}}"')
 
-    sp = sub.add_parser("check", help="validate a scenario completely without running it")
+    sp = sub.add_parser("check", help="validate a scenario completely without running it: every problem at once, "
+                        "then the part of the region the virtual camera sees, the floor and the fleet's bound")
     scenario_args(sp)
+    sp.add_argument("--no-bound", dest="bound", action="store_false",
+                    help="skip the fleet's bound (the best NPDE it can reach; 5-40 s on the shipped scenes)")
+    sp.add_argument("--bound-candidates", type=_positive_int, default=500,
+                    help="candidate poses per robot type of the bound (500)")
+    sp.add_argument("--free-space", metavar="PNG", help="draw where each robot type fits, seen from above")
     sp.set_defaults(fn=cmd_check)
 
     sp = sub.add_parser("run", help="optimise a layout (3D: and run the mission) and write DIR/result.json with "
@@ -344,8 +373,9 @@ def main(argv=None) -> int:
     args = make_parser().parse_args(argv)
     try:
         return args.fn(args)
-    except ConfigError as e:
-        print(f"twin: error: {e}", file=sys.stderr)
+    except ConfigError as e:  # `twin check` lists every problem found, the others say the first (one line)
+        for problem in e.problems if args.fn is cmd_check else [e]:
+            print(f"twin: error: {problem}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("twin: interrupted; finished runs are kept", file=sys.stderr)

@@ -26,10 +26,11 @@ from .placement.species import RobotCamera
 from .placement.visibility import DepthImageVisibility, EmbreeVisibility, ray_scene
 from .plant.bodies import ROBOT_RADIUS
 from .plant.clearance import ClearanceChecker
+from .free_space import start_params, start_problems
 from .plant.diagram import Twin, build_twin, render_cameras
 from .plant.geometry import environment_triangles
 from .scenario import Scenario3d, camera_from_spec
-from .typed_yaml import ConfigError
+from .typed_yaml import ConfigError, raise_problems
 
 BACKENDS = ("embree", "render")
 
@@ -119,13 +120,7 @@ def build_problem3d(scenario: Scenario3d, *, seed: int, backend: str = "embree",
                         max_count=spec.count, free=checker.free)
         t.spec = spec
         types.append(t)
-    for i, spec in enumerate(scenario.fleet):  # a start pose inside an obstacle is an input error
-        for j in range(len(spec.starts)):
-            if not checker.free(spec.type, start_params(spec, j)):
-                start = spec.starts[j]
-                raise ConfigError(file, f"fleet[{i}].starts[{j}]", f"{start} is inside an obstacle "
-                                  f"(needs {checker.required[spec.type]:.2f} m of clearance)")
-    _check_starts_apart(scenario, file)
+    raise_problems(start_problems(scenario, checker, scene, V, F, file=file))  # every bad start, with the way out
     return Problem3D(scenario, twin, checker, V, F, vcam, X_WV, region, evaluator, types, backend, scene, seed)
 
 
@@ -176,20 +171,6 @@ def validation_evaluator3d(problem: Problem3D) -> NPDEEvaluator | None:
     if problem.scenario.optimiser.target_npde is None:
         return None
     return resampled_evaluator3d(problem, seed=problem.seed, stream=VALIDATION)
-
-
-def _check_starts_apart(scenario: Scenario3d, file) -> None:
-    """Two robots may not start closer than the mission's robot margin (they could never move apart safely)."""
-    from .motion.deconflict import robot_distance
-    starts = [(f"fleet[{i}].starts[{j}]", spec.type, start_params(spec, j))
-              for i, spec in enumerate(scenario.fleet) for j in range(len(spec.starts))]
-    margin = scenario.mission.robot_margin
-    for a, (key_a, kind_a, q_a) in enumerate(starts):
-        for key_b, kind_b, q_b in starts[a + 1:]:
-            d = robot_distance(kind_a, q_a, kind_b, q_b)
-            if d < margin:
-                raise ConfigError(file, key_b, f"is {d:.2f} m from {key_a} (bodies), closer than "
-                                  f"mission.robot_margin = {margin} m")
 
 
 class KeepApart:
@@ -255,12 +236,6 @@ def run_placement3d(problem: Problem3D, *, algorithm: str, seed: int, on_iterati
         return run_glob(problem.evaluator, fleet, seed=seed, sigma0=s.optimiser.sigma0, stop=stop_criteria(s),
                         apart=KeepApart(s), validation=validation_evaluator3d(problem))
     raise ValueError(f"3D supports cc and glob, not {algorithm!r}")
-
-
-def start_params(spec, j: int) -> np.ndarray:
-    """The j-th start of a fleet entry as parameters (yaw in radians)."""
-    st = spec.starts[j]
-    return np.array(list(st[:-1]) + [math.radians(st[-1])], float)
 
 
 def robots_of(problem: "Problem3D", t: RobotCamera) -> list:

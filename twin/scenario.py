@@ -9,7 +9,7 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .typed_yaml import ConfigError, load_typed, merge, parse_yaml, read_yaml
+from .typed_yaml import Checks, ConfigError, infinite_values, load_typed, merge, parse_yaml, read_yaml
 
 ALGORITHMS = ("cc", "glob", "dgc", "greedy")
 
@@ -114,48 +114,57 @@ def load_scenario(path, *, override_text: str | None = None) -> "Scenario | Scen
         if not isinstance(extra, dict):
             raise ConfigError("--scenario-text", "", "must be a mapping")
         data = merge(data, extra)
+    problems: list = []  # every problem of the file in one pass (`twin check` prints them all)
+
+    def finite(loaded):  # infinity means something only as a camera's far range ("no limit")
+        problems.extend(ConfigError(path, key, f"must be a finite number, got {value}")
+                        for key, value in infinite_values(loaded) if not key.endswith(".range[1]"))
+        return loaded
+
     if "environment" in data:
-        scenario3d = load_typed(Scenario3d, {k: v for k, v in data.items() if k != "source_path"}, file=path)
+        scenario3d = finite(load_typed(Scenario3d, {k: v for k, v in data.items() if k != "source_path"},
+                                       file=path, problems=problems))
         scenario3d.source_path = str(Path(path).resolve())
-        validate3d(scenario3d, file=path)
+        validate3d(scenario3d, file=path, earlier=problems)
         return scenario3d
-    scenario = load_typed(Scenario, data, file=path)
-    validate(scenario, file=path)
+    scenario = finite(load_typed(Scenario, data, file=path, problems=problems))
+    validate(scenario, file=path, earlier=problems)
     return scenario
 
 
-def validate(s: Scenario, *, file) -> None:
-    """The checks types cannot express; raises ConfigError naming the key."""
+def validate(s: Scenario, *, file, earlier=()) -> None:
+    """The checks types cannot express; raises every problem found (with the loader's, `earlier`), each a
+    ConfigError naming the key. A check that needs another's value to be sound runs only when that one passed."""
     from .placement.polygon2d import polygon_problems
 
-    def need(ok: bool, key: str, problem: str):
-        if not ok:
-            raise ConfigError(file, key, problem)
-
+    need = Checks(file, earlier)
     cam = s.sensors.camera
     need(cam.focal > 0, "sensors.camera.focal", f"must be > 0, got {cam.focal}")
-    need(len(cam.pixel_size) == 2, "sensors.camera.pixel_size", "must be [u, v]")
-    need(all(v > 0 for v in cam.pixel_size), "sensors.camera.pixel_size", f"must be > 0, got {cam.pixel_size}")
-    need(isinstance(cam.fov_deg, list) and len(cam.fov_deg) == 2, "sensors.camera.fov_deg", "must be [Θ, Φ]")
-    need(all(0 < v < 180 for v in cam.fov_deg), "sensors.camera.fov_deg",
-         f"each angle must lie strictly between 0 and 180 degrees, got {cam.fov_deg}")
+    if need(len(cam.pixel_size) == 2, "sensors.camera.pixel_size", "must be [u, v]"):
+        need(all(v > 0 for v in cam.pixel_size), "sensors.camera.pixel_size", f"must be > 0, got {cam.pixel_size}")
+    if need(isinstance(cam.fov_deg, list) and len(cam.fov_deg) == 2, "sensors.camera.fov_deg", "must be [Θ, Φ]"):
+        need(all(0 < v < 180 for v in cam.fov_deg), "sensors.camera.fov_deg",
+             f"each angle must lie strictly between 0 and 180 degrees, got {cam.fov_deg}")
     need(len(cam.range) == 2 and 0 <= cam.range[0] < cam.range[1], "sensors.camera.range",
          f"must be [near, far] with 0 <= near < far, got {cam.range}")
     need(s.seed >= 0, "seed", f"must be >= 0, got {s.seed}")
     bad = next((j for j, v in enumerate(s.region.vertices) if len(v) != 2), None)
-    need(bad is None, f"region.vertices[{bad}]", f"must be [x, y], got {s.region.vertices[bad] if bad is not None else ''}")
-    problems = polygon_problems(s.region.vertices) if s.region.vertices else ["is missing"]
-    need(not problems, "region.vertices", f"the polygon {problems[0] if problems else ''}")
+    if need(bad is None, f"region.vertices[{bad}]",
+            f"must be [x, y], got {s.region.vertices[bad] if bad is not None else ''}"):
+        problems = polygon_problems(s.region.vertices) if s.region.vertices else ["is missing"]
+        need(not problems, "region.vertices", f"the polygon {problems[0] if problems else ''}")
     need(s.region.density >= 0, "region.density", f"must be >= 0 px/m², got {s.region.density}")
     need(s.region.samples > 0, "region.samples", f"must be > 0, got {s.region.samples}")
     zb, zi = s.sensors.z_bounds, s.sensors.z_init
-    need(len(zb) == 2 and 0 < zb[0] < zb[1], "sensors.z_bounds", f"must be [low, high] with 0 < low < high, got {zb}")
-    need(len(zi) == 2 and zb[0] <= zi[0] <= zi[1] <= zb[1], "sensors.z_init",
-         f"must be [low, high] inside z_bounds {zb}, got {zi}")
+    if need(len(zb) == 2 and 0 < zb[0] < zb[1], "sensors.z_bounds",
+            f"must be [low, high] with 0 < low < high, got {zb}"):
+        need(len(zi) == 2 and zb[0] <= zi[0] <= zi[1] <= zb[1], "sensors.z_init",
+             f"must be [low, high] inside z_bounds {zb}, got {zi}")
     need(s.sensors.max_count >= 1, "sensors.max_count", "must be >= 1")
     o = s.optimiser
     need(o.algorithm in ALGORITHMS, "optimiser.algorithm", f"must be one of {', '.join(ALGORITHMS)}, got {o.algorithm!r}")
     optimiser_checks(o, need)
+    need.done()
 
 
 def optimiser_checks(o: OptimiserSpec, need) -> None:
@@ -308,12 +317,10 @@ class Scenario3d:
 ROBOT_TYPES = ("ground", "aerial")
 
 
-def validate3d(s: Scenario3d, *, file) -> None:
-    """The checks types cannot express, for a 3D scenario (files are checked when the diagram is built)."""
-
-    def need(ok: bool, key: str, problem: str):
-        if not ok:
-            raise ConfigError(file, key, problem)
+def validate3d(s: Scenario3d, *, file, earlier=()) -> None:
+    """The checks types cannot express, for a 3D scenario (files are checked when the diagram is built); raises
+    every problem found, with the loader's (`earlier`), as `validate` does."""
+    need = Checks(file, earlier)
 
     need(s.seed >= 0, "seed", f"must be >= 0, got {s.seed}")
 
@@ -322,11 +329,13 @@ def validate3d(s: Scenario3d, *, file) -> None:
         need(len(cam.pixel_size) == 2 and all(v > 0 for v in cam.pixel_size), f"{key}.pixel_size",
              f"must be [u, v] > 0, got {cam.pixel_size}")
         if not isinstance(cam.fov_deg, list):  # one horizontal angle: the vertical one from the image's aspect
-            need(0 < cam.fov_deg < 180, f"{key}.fov_deg", f"must lie strictly between 0 and 180 degrees, got "
-                 f"{cam.fov_deg}")
-            need(cam.resolution is not None and len(cam.resolution) == 2 and min(cam.resolution) >= 2,
-                 f"{key}.fov_deg", "one angle is the horizontal field of view; the vertical one needs "
-                 "`resolution: [width, height]` (or give both angles, [horizontal, vertical])")
+            if not (need(0 < cam.fov_deg < 180, f"{key}.fov_deg",
+                         f"must lie strictly between 0 and 180 degrees, got {cam.fov_deg}") and
+                    need(cam.resolution is not None and len(cam.resolution) == 2 and min(cam.resolution) >= 2,
+                         f"{key}.fov_deg", "one angle is the horizontal field of view; the vertical one needs "
+                         "`resolution: [width, height]` (or give both angles, [horizontal, vertical])") and
+                    len(cam.pixel_size) == 2 and all(v > 0 for v in cam.pixel_size)):
+                return
             cam.fov_deg = [cam.fov_deg, vertical_fov_deg(cam.fov_deg, cam.resolution, cam.pixel_size)]
         need(len(cam.fov_deg) == 2 and all(0 < v < 180 for v in cam.fov_deg), f"{key}.fov_deg",
              f"must be [Θ, Φ] strictly between 0 and 180 degrees, got {cam.fov_deg}")
@@ -382,3 +391,4 @@ def validate3d(s: Scenario3d, *, file) -> None:
     need(ms.map_density_margin >= 1.0, "mission.map_density_margin", f"must be >= 1, got {ms.map_density_margin}")
     need(ms.lidar_height is None or 0 < ms.lidar_height < 0.5, "mission.lidar_height",
          f"must be null or within the ground robot's body (0, 0.5) m, got {ms.lidar_height}")
+    need.done()

@@ -22,6 +22,63 @@ class ConfigError(Exception):
         self.file, self.key, self.problem = str(file), key, problem
         super().__init__(f"{self.file}: {key}: {problem}" if key else f"{self.file}: {problem}")
 
+    @property
+    def problems(self) -> list["ConfigError"]:
+        return [self]
+
+
+class ConfigErrors(ConfigError):
+    """Every problem found in one pass; str() is still one line (the first, and how many more there are),
+    `problems` has them all (what `twin check` prints)."""
+
+    def __init__(self, problems: list[ConfigError]):
+        self.all = [p for e in problems for p in e.problems]
+        first, more = self.all[0], len(self.all) - 1
+        tail = f" (and {more} more problem{'s' * (more > 1)}: `twin check` lists them all)" if more else ""
+        super().__init__(first.file, first.key, first.problem + tail)
+
+    @property
+    def problems(self) -> list[ConfigError]:
+        return self.all
+
+
+class Checks:
+    """`need(ok, key, problem)` for validators: collects a ConfigError for each check that fails (starting from
+    `earlier` ones, e.g. the loader's) and returns ok, so that a check that depends on another can be skipped;
+    `done()` raises what was found."""
+
+    def __init__(self, file, earlier=()):
+        self.file, self.found = file, list(earlier)
+
+    def __call__(self, ok: bool, key: str, problem: str) -> bool:
+        if not ok:
+            self.found.append(ConfigError(self.file, key, problem))
+        return ok
+
+    def done(self) -> None:
+        raise_problems(self.found)
+
+
+def infinite_values(obj, key: str = ""):
+    """(key, value) of every infinite float in a loaded dataclass tree: NaN never loads, and where a finite
+    number is meant an infinite one is an error too (the caller says where infinity means something)."""
+    if dataclasses.is_dataclass(obj):
+        for f in dataclasses.fields(obj):
+            yield from infinite_values(getattr(obj, f.name), f"{key}.{f.name}" if key else f.name)
+    elif isinstance(obj, list):
+        for i, v in enumerate(obj):
+            yield from infinite_values(v, f"{key}[{i}]")
+    elif isinstance(obj, float) and math.isinf(obj):
+        yield key, obj
+
+
+def raise_problems(problems: list[ConfigError]) -> None:
+    """Raise what a pass collected: nothing, the one ConfigError, or ConfigErrors."""
+    if len(problems) == 1:
+        raise problems[0]
+    if problems:
+        raise ConfigErrors(problems)
+
 
 def read_yaml(path) -> object:
     """Parse a YAML/JSON file into plain data; syntax errors become a ConfigError with line and column."""
@@ -60,8 +117,10 @@ def _type_name(t) -> str:
     return getattr(t, "__name__", str(t))
 
 
-def load_typed(cls, data, *, file, key: str = ""):
-    """Build `cls` (a dataclass, list[...], float, int, str, bool or Optional) from plain data."""
+def load_typed(cls, data, *, file, key: str = "", problems: list | None = None):
+    """Build `cls` (a dataclass, list[...], float, int, str, bool or Optional) from plain data. With a
+    `problems` list, a dataclass's bad or unknown keys are collected there (a bad key keeps its default) and
+    loading goes on, so that one pass finds every problem; otherwise the first raises ConfigError."""
     origin = typing.get_origin(cls)
     if origin in (typing.Union, types.UnionType):
         args = typing.get_args(cls)
@@ -80,12 +139,12 @@ def load_typed(cls, data, *, file, key: str = ""):
         (item,) = typing.get_args(cls)
         if not isinstance(data, list):
             raise ConfigError(file, key, f"expected a list, got {_describe(data)}")
-        return [load_typed(item, v, file=file, key=f"{key}[{i}]") for i, v in enumerate(data)]
+        return [load_typed(item, v, file=file, key=f"{key}[{i}]", problems=problems) for i, v in enumerate(data)]
     if origin is dict:
         kt, vt = typing.get_args(cls)
         if not isinstance(data, dict):
             raise ConfigError(file, key, f"expected a mapping, got {_describe(data)}")
-        return {load_typed(kt, k, file=file, key=key): load_typed(vt, v, file=file, key=f"{key}.{k}")
+        return {load_typed(kt, k, file=file, key=key): load_typed(vt, v, file=file, key=f"{key}.{k}", problems=problems)
                 for k, v in data.items()}
     if dataclasses.is_dataclass(cls):
         if data is None:
@@ -94,19 +153,31 @@ def load_typed(cls, data, *, file, key: str = ""):
             raise ConfigError(file, key, f"expected a mapping for {cls.__name__}, got {_describe(data)}")
         hints = typing.get_type_hints(cls)
         fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
-        unknown = [k for k in data if k not in fields]
+        unknown = [ConfigError(file, f"{key}.{k}" if key else str(k), f"unknown key (known: {', '.join(fields)})")
+                   for k in data if k not in fields]
+        if unknown and problems is None:
+            raise unknown[0]
         if unknown:
-            sub = f"{key}.{unknown[0]}" if key else str(unknown[0])
-            raise ConfigError(file, sub, f"unknown key (known: {', '.join(fields)})")
+            problems.extend(unknown)
         kwargs = {}
         for name, f in fields.items():
             sub = f"{key}.{name}" if key else name
             if name in data:
-                kwargs[name] = load_typed(hints[name], data[name], file=file, key=sub)
+                before = len(problems) if problems is not None else 0
+                try:
+                    kwargs[name] = load_typed(hints[name], data[name], file=file, key=sub, problems=problems)
+                except ConfigError as e:
+                    if problems is None or (f.default is dataclasses.MISSING
+                                            and f.default_factory is dataclasses.MISSING):
+                        raise
+                    problems.append(e)  # the key keeps its default; loading goes on
+                    continue
                 if dataclasses.is_dataclass(hints[name]) and f.default_factory is not dataclasses.MISSING:
                     # a section overrides the keys it gives: the others keep the enclosing default's values
                     # (a 3D scenario's `optimiser:` keeps the 3D defaults, not the 2D ones of OptimiserSpec())
-                    given = data[name] or {}
+                    failed = {e.key for e in problems[before:]} if problems is not None else set()
+                    inner = {g.name for g in dataclasses.fields(hints[name])}
+                    given = [k for k in (data[name] or {}) if k in inner and f"{sub}.{k}" not in failed]
                     base = f.default_factory()
                     kwargs[name] = dataclasses.replace(base, **{k: getattr(kwargs[name], k) for k in given})
             elif f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:

@@ -1,0 +1,71 @@
+"""What `twin check` tells a user beyond a valid file: how much of the region the virtual camera sees, the
+best NPDE the fleet can reach (its bound), and where each robot kind fits (a picture of the free space)."""
+from __future__ import annotations
+
+import numpy as np
+
+from .placement.camera import as_matrix, in_field_of_view
+from .placement.region3d import sample_surfaces_in_box
+from .placement.visibility import cast_rays
+
+FREE_SPACE_STEP_M = 0.1  # the free-space picture's grid
+
+
+def region_seen_fraction(scene, V, F, camera, X_WV, box, *, m: int = 2000, seed: int = 0) -> float:
+    """The share of the surface inside `box` (m points uniform by area) that the virtual camera sees: inside its
+    field of view and depth range, and nothing in between. A region whose box the camera sees a small part of
+    is likely a box drawn wider than meant, or a camera pointed past it."""
+    p_W, _ = sample_surfaces_in_box(V, F, box, m, np.random.default_rng([seed, 21]))
+    M = as_matrix(X_WV)
+    p_WV = M[:3, 3]
+    p_VQ = (p_W - p_WV) @ M[:3, :3]  # in the camera's frame
+    seen = in_field_of_view(camera, p_VQ.T)
+    d = p_W[seen] - p_WV
+    dist = np.linalg.norm(d, axis=1)
+    t, prim, _ = cast_rays(scene, np.broadcast_to(p_WV, d.shape), d / dist[:, None])
+    seen[np.flatnonzero(seen)] = (prim < 0) | (t >= dist - 5e-3)  # the first hit is the point itself
+    return float(seen.mean())
+
+
+def free_space_grid(free, kind: str, lower, upper, z: float | None = None, *, step: float = FREE_SPACE_STEP_M):
+    """(xs, ys, mask): where a robot of `kind` fits on a grid over its xy bounds (ground robots on the floor,
+    aerial ones at height z), by the exact check `free(kind, params)`."""
+    xs = np.arange(lower[0], upper[0] + 1e-9, step)
+    ys = np.arange(lower[1], upper[1] + 1e-9, step)
+    mask = np.zeros((len(ys), len(xs)), bool)
+    for i, y in enumerate(ys):
+        for j, x in enumerate(xs):
+            mask[i, j] = free(kind, np.array([x, y, 0.0]) if kind == "ground" else np.array([x, y, z, 0.0]))
+    return xs, ys, mask
+
+
+def draw_free_space(problem, path) -> None:
+    """A PNG of each robot type's free space over the scene's extent (white: it fits; grey: it does not), with
+    its xy_bounds, the starts, the virtual camera and the region's samples, seen from above."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from .free_space import start_params
+    types = problem.types
+    fig, axes = plt.subplots(1, len(types), figsize=(5.5 * len(types), 5), squeeze=False)
+    for ax, t in zip(axes[0], types):
+        z = None if t.kind == "ground" else 0.5 * (t.lower[2] + t.upper[2])
+        lo, hi = problem.V.min(axis=0), problem.V.max(axis=0)  # the whole scene, its walls included
+        xs, ys, mask = free_space_grid(problem.checker.free, t.kind, lo, hi, z)
+        ax.imshow(mask, origin="lower", cmap="gray", vmin=-0.6, vmax=1, interpolation="nearest",
+                  extent=[xs[0], xs[-1], ys[0], ys[-1]])
+        ax.add_patch(plt.Rectangle(t.lower[:2], *(t.upper[:2] - t.lower[:2]), fill=False, ls="--",
+                                   color="tab:green", label="xy_bounds"))
+        starts = np.array([start_params(t.spec, j)[:2] for j in range(len(t.spec.starts))]).reshape(-1, 2)
+        ax.plot(*starts.T, "o", color="tab:blue", label="starts")
+        ax.plot(*problem.region.points_W[:, :2].T, ".", ms=1, color="tab:red", label="region")
+        ax.plot(*problem.X_WV[:2, 3], "*", ms=12, color="tab:orange", label="virtual camera")
+        where = "on the floor" if z is None else f"at z = {z:.2f} m"
+        ax.set_title(f"{t.name}: free space {where}")
+        ax.set_aspect("equal")
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        ax.legend(loc="upper right", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -1,0 +1,124 @@
+"""The free space of a scene as a user meets it: where its floor is, where each robot kind fits, and what is
+wrong with the starts a scenario gives (all of them at once, each with the way out).
+
+Ground robots stand on z = 0 (`models/robots`), so a scene whose floor is elsewhere (a raised slab, an OBJ
+whose floor is a few centimetres up) must be moved; `floor_height` finds that floor from the mesh alone.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .placement.visibility import cast_rays
+from .plant.bodies import BODIES
+from .typed_yaml import ConfigError
+
+HORIZONTAL_COS = 0.98  # a triangle whose normal is within 11° of vertical is part of a horizontal surface
+FLOOR_SHARE = 0.25  # the floor: the lowest level holding at least this share of the largest level's area
+LEVEL_BIN_M = 0.01  # heights are levels to 1 cm
+
+
+def horizontal_levels(V: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(heights, areas): the area of near-horizontal triangles (`HORIZONTAL_COS`) at each 1 cm level, either
+    facing (meshes do not agree on winding), lowest level first."""
+    a, b, c = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
+    n = np.cross(b - a, c - a)
+    area2 = np.linalg.norm(n, axis=1)
+    flat = (area2 > 0) & (np.abs(n[:, 2]) >= HORIZONTAL_COS * np.maximum(area2, 1e-300))
+    z = (a[flat, 2] + b[flat, 2] + c[flat, 2]) / 3
+    levels = np.round(z / LEVEL_BIN_M).astype(np.int64)
+    keys, inverse = np.unique(levels, return_inverse=True)
+    return keys * LEVEL_BIN_M, np.bincount(inverse, weights=0.5 * area2[flat])
+
+
+def standable(scene, V, F, height: float, *, n: int = 64) -> bool:
+    """Is the horizontal level at `height` something to stand on: above most of its area (n points), is there
+    room for the ground robot's body (`BODIES`), as there is over a floor and not over a slab's underside?"""
+    a, b, c = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
+    n_W = np.cross(b - a, c - a)
+    area2 = np.linalg.norm(n_W, axis=1)
+    z = (a[:, 2] + b[:, 2] + c[:, 2]) / 3
+    on = (area2 > 0) & (np.abs(n_W[:, 2]) >= HORIZONTAL_COS * np.maximum(area2, 1e-300)) & \
+        (np.abs(z - height) <= 0.5 * LEVEL_BIN_M)
+    if not on.any():
+        return False
+    rng = np.random.default_rng(0)
+    tri = rng.choice(np.flatnonzero(on), size=n, p=area2[on] / area2[on].sum())
+    u = rng.random((n, 2))
+    u = np.where(u.sum(axis=1, keepdims=True) > 1, 1 - u, u)  # uniform on each triangle
+    p_W = a[tri] + u[:, :1] * (b[tri] - a[tri]) + u[:, 1:] * (c[tri] - a[tri])
+    p_W[:, 2] = height + 0.01
+    t, _, _ = cast_rays(scene, p_W, np.tile([0.0, 0.0, 1.0], (n, 1)))
+    return bool(np.mean(t > BODIES["ground"].height) >= 0.5)
+
+
+def floor_height(scene, V: np.ndarray, F: np.ndarray, *, below: float | None = None) -> float | None:
+    """The floor's height: the lowest horizontal level with room to stand above it (`standable`) that holds at
+    least FLOOR_SHARE of the largest such level's area (a ceiling or a roof may be as large, and is higher;
+    rubble and table tops are smaller). With `below`, only the levels under that height count. None if there
+    is no such level."""
+    heights, areas = horizontal_levels(V, F)
+    keep = np.ones(len(heights), bool) if below is None else heights < below
+    big = keep & (areas >= FLOOR_SHARE * areas[keep].max()) if keep.any() else keep
+    levels = [(h, s) for h, s in zip(heights[big], areas[big]) if standable(scene, V, F, h)]
+    if not levels:
+        return None
+    largest = max(s for _, s in levels)
+    return float(next(h for h, s in levels if s >= FLOOR_SHARE * largest))
+
+
+def nearest_free(free, kind: str, params, *, step: float = 0.1, reach: float = 3.0, lower=None, upper=None):
+    """The free pose nearest `params` in the plane (the same height and yaw), on rings `step` apart out to
+    `reach` m, within [lower, upper] in x and y when given; None if there is none. `free(kind, params)` is the
+    exact check (`ClearanceChecker.free`)."""
+    q = np.asarray(params, float)
+    for r in np.arange(step, reach + 1e-9, step):
+        for a in np.linspace(0, 2 * math.pi, max(8, int(2 * math.pi * r / step)), endpoint=False):
+            p = q.copy()
+            p[:2] += r * np.array([math.cos(a), math.sin(a)])
+            if lower is not None and (np.any(p[:2] < lower[:2]) or np.any(p[:2] > upper[:2])):
+                continue
+            if free(kind, p):
+                return p
+    return None
+
+
+def start_params(spec, j: int) -> np.ndarray:
+    """The j-th start of a fleet entry as parameters (yaw in radians)."""
+    st = spec.starts[j]
+    return np.array(list(st[:-1]) + [math.radians(st[-1])], float)
+
+
+def start_problems(scenario, checker, scene, V, F, *, file) -> list[ConfigError]:
+    """Every start of the scenario inside an obstacle, each with the floor under it (when the floor is not at
+    z = 0, the likely cause) and the nearest free position; then any two starts closer than the robot margin."""
+    from .motion.deconflict import robot_distance
+    problems, starts = [], []
+    floor = None
+    for i, spec in enumerate(scenario.fleet):
+        for j in range(len(spec.starts)):
+            key, q = f"fleet[{i}].starts[{j}]", start_params(spec, j)
+            starts.append((key, spec.type, q))
+            if checker.free(spec.type, q):
+                continue
+            if floor is None:
+                floor = floor_height(scene, V, F, below=float(V[:, 2].min()) + 3.0)
+            hint = []
+            if spec.type == "ground" and floor is not None and abs(floor) > 0.01:
+                hint.append(f"the scene's floor is at z = {floor:.3f}, and ground robots stand on z = 0: move the "
+                            f"model by {-floor:+.3f} m in z (environment.models[].xyz), with the region and the "
+                            "virtual camera")
+            near = nearest_free(checker.free, spec.type, q)
+            hint.append("no free position within 3 m" if near is None else
+                        f"the nearest free position is [{near[0]:.2f}, {near[1]:.2f}]")
+            problems.append(ConfigError(file, key, f"{spec.starts[j]} is inside an obstacle (needs "
+                                        f"{checker.required[spec.type]:.2f} m of clearance); " + "; ".join(hint)))
+    margin = scenario.mission.robot_margin
+    for a, (key_a, kind_a, q_a) in enumerate(starts):
+        for key_b, kind_b, q_b in starts[a + 1:]:
+            d = robot_distance(kind_a, q_a, kind_b, q_b)
+            if d < margin:
+                problems.append(ConfigError(file, key_b, f"is {d:.2f} m from {key_a} (bodies), closer than "
+                                            f"mission.robot_margin = {margin} m"))
+    return problems
