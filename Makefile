@@ -1,12 +1,24 @@
-# make setup: find Python 3.12 (PATH or pyenv), create .venv, install twin with its test extras.
+# make setup: find Python 3.12 (PATH or pyenv), create .venv, install twin with its test extras, and chromium.
 # make demo / make test / make bench call it first.
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: setup demo test bench soak clean
+.PHONY: setup chromium demo test bench soak clean
 
-setup: $(STAMP)
+setup: $(STAMP) chromium
+
+# The page test renders scene.html in headless Chromium (Debian's package): installed here where root and apt-get
+# allow it; elsewhere a line says so, and that test fails with the same advice.
+chromium:
+	@command -v chromium >/dev/null 2>&1 || command -v chromium-browser >/dev/null 2>&1 || { \
+	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
+	    echo "make setup: installing chromium (apt-get) for the page test"; \
+	    export DEBIAN_FRONTEND=noninteractive; \
+	    apt-get install -y -q chromium >/dev/null 2>&1 || { apt-get update -q >/dev/null && apt-get install -y -q chromium >/dev/null; }; \
+	  else \
+	    echo "make setup: chromium is not installed and cannot be from here (needs root and apt-get); the page test will fail until it is (apt-get install chromium)" >&2; \
+	  fi; }
 
 $(STAMP): pyproject.toml
 	@root="$$(pyenv root 2>/dev/null || echo $${PYENV_ROOT:-$$HOME/.pyenv})"; \

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 import yaml
 
-from twin.checks import free_space_grid, region_seen_fraction
+from twin.checks import region_seen_fraction
 from twin.cli import main
-from twin.free_space import floor_height, nearest_free
+from twin.free_space import floor_height, free_space_grid, nearest_free
 from twin.placement.camera import Camera
 from twin.placement.visibility import ray_scene
 

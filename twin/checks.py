@@ -8,9 +8,6 @@ from .placement.camera import as_matrix, in_field_of_view
 from .placement.region3d import sample_surfaces_in_box
 from .placement.visibility import cast_rays
 
-FREE_SPACE_STEP_M = 0.1  # the free-space picture's grid
-
-
 def region_seen_fraction(scene, V, F, camera, X_WV, box, *, m: int = 2000, seed: int = 0) -> float:
     """The share of the surface inside `box` (m points uniform by area) that the virtual camera sees: inside its
     field of view and depth range, and nothing in between. A region whose box the camera sees a small part of
@@ -27,25 +24,13 @@ def region_seen_fraction(scene, V, F, camera, X_WV, box, *, m: int = 2000, seed:
     return float(seen.mean())
 
 
-def free_space_grid(free, kind: str, lower, upper, z: float | None = None, *, step: float = FREE_SPACE_STEP_M):
-    """(xs, ys, mask): where a robot of `kind` fits on a grid over its xy bounds (ground robots on the floor,
-    aerial ones at height z), by the exact check `free(kind, params)`."""
-    xs = np.arange(lower[0], upper[0] + 1e-9, step)
-    ys = np.arange(lower[1], upper[1] + 1e-9, step)
-    mask = np.zeros((len(ys), len(xs)), bool)
-    for i, y in enumerate(ys):
-        for j, x in enumerate(xs):
-            mask[i, j] = free(kind, np.array([x, y, 0.0]) if kind == "ground" else np.array([x, y, z, 0.0]))
-    return xs, ys, mask
-
-
 def draw_free_space(problem, path) -> None:
     """A PNG of each robot type's free space over the scene's extent (white: it fits; grey: it does not), with
     its xy_bounds, the starts, the virtual camera and the region's samples, seen from above."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from .free_space import start_params
+    from .free_space import free_space_grid, start_params
     types = problem.types
     fig, axes = plt.subplots(1, len(types), figsize=(5.5 * len(types), 5), squeeze=False)
     for ax, t in zip(axes[0], types):

@@ -86,6 +86,27 @@ def cmd_check(args) -> int:
     return 0
 
 
+def cmd_init(args) -> int:
+    """Write a scenario from meshes and a view (`init.init_scenario`), then check it as `twin check` does."""
+    from .init import init_scenario
+    from .pipeline3d import build_problem3d
+    from .scenario import load_scenario, scenario_summary
+    out = Path(args.out)
+    if out.exists() and not args.force:
+        raise ConfigError(out, "--out", "exists already; give another file or --force to replace it")
+    out.parent.mkdir(parents=True, exist_ok=True)  # the meshes' paths are written relative to it
+    text, facts = init_scenario(args.meshes, args.view_from, args.view_at, out=out, hfov=args.hfov,
+                                resolution=args.resolution, fleet=args.fleet)
+    out.write_text(text)
+    if facts["shift"]:
+        print(f"floor: z = {facts['floor']:.3f} in the mesh; the scene is moved by {facts['shift']:+.3f} m in z")
+    scenario = load_scenario(out)
+    problem = build_problem3d(scenario, seed=scenario.seed, file=out)
+    print(f"wrote {out}: {scenario_summary(scenario)}; checked: {len(problem.F)} triangles, {problem.region.size} "
+          f"samples, every start free. Next: twin check {out} (the bound), twin run {out} --out DIR")
+    return 0
+
+
 def cmd_mission(args, scenario) -> int:
     """--map unknown | PATH.bt: the closed loop (twin/mission.py); Ctrl-C writes what there is, marked incomplete."""
     from .mission import Mission, MissionError, parse_failures, write_mission_outputs
@@ -307,6 +328,23 @@ def make_parser() -> argparse.ArgumentParser:
                     help="candidate poses per robot type of the bound (500)")
     sp.add_argument("--free-space", metavar="PNG", help="draw where each robot type fits, seen from above")
     sp.set_defaults(fn=cmd_check)
+
+    sp = sub.add_parser("init", help="write a checked scenario from a scene's meshes and a view: the floor found "
+                        "(and the scene moved to z = 0), the region from what the view sees, bounds and starts from "
+                        "the free space, each value commented")
+    sp.add_argument("meshes", nargs="+", metavar="MESH", help="the scene's files (OBJ, glTF, SDF or URDF)")
+    sp.add_argument("--view-from", nargs=3, type=float, required=True, metavar=("X", "Y", "Z"),
+                    help="the virtual camera's position, m, in the meshes' frame")
+    sp.add_argument("--view-at", nargs=3, type=float, required=True, metavar=("X", "Y", "Z"),
+                    help="the point it looks at, m, in the meshes' frame")
+    sp.add_argument("--hfov", type=float, default=60.0, metavar="DEG", help="its horizontal field of view (60)")
+    sp.add_argument("--resolution", nargs=2, type=_positive_int, default=[1280, 960], metavar=("W", "H"),
+                    help="its image, px (1280 960): with --hfov, its focal length and so the density asked for")
+    sp.add_argument("--fleet", default="museum", help="preset fleet: museum or building (4 ground + 4 aerial), "
+                    "car_door (4 ground, two tilted 30 deg); default museum")
+    sp.add_argument("--out", required=True, metavar="FILE.yaml", help="the scenario to write")
+    sp.add_argument("--force", action="store_true", help="replace --out if it exists")
+    sp.set_defaults(fn=cmd_init)
 
     sp = sub.add_parser("run", help="optimise a layout (3D: and run the mission) and write DIR/result.json with "
                         "its pictures: layout.png (2D); coverage.png, views/ and scene.html (3D), map.bt and "

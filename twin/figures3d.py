@@ -14,6 +14,27 @@ from .figures import GREEN, RED, YELLOW, coverage_classes  # noqa: E402
 from .plant.diagram import pose_robots, render_cameras  # noqa: E402
 
 
+PAGE_BACK_M = 2.0  # the saved pages' camera stands up to this far behind the virtual camera
+PAGE_RISE_M = 0.6  # and this much higher, to see over the robots before it
+PAGE_GAP_M = 0.3  # and no nearer than this to anything behind or above it
+
+
+def page_camera(problem) -> tuple[np.ndarray, np.ndarray]:
+    """(p_WE, p_WT): where scene.html and replay.html open, and what they look at. The eye stands behind the
+    virtual camera s_v along its horizontal axis and a little above it, stopping short of any wall or ceiling
+    (rays on the true geometry), and looks at the region's centre: the region and the robots before it are in
+    view, and the walls behind s_v are behind the eye."""
+    from .placement.visibility import cast_rays
+    p_WV, z_V = problem.X_WV[:3, 3], problem.X_WV[:3, 2]
+    back = -np.array([z_V[0], z_V[1], 0.0])
+    back = back / np.linalg.norm(back) if np.linalg.norm(back) > 1e-6 else np.zeros(3)
+    up = np.array([0.0, 0.0, 1.0])
+    reach = cast_rays(problem.scene, np.array([p_WV, p_WV]), np.array([back if back.any() else up, up]))[0]
+    eye = p_WV + (np.clip(reach[0] - PAGE_GAP_M, 0.0, PAGE_BACK_M) if back.any() else 0.0) * back
+    eye = eye + np.clip(reach[1] - PAGE_GAP_M, 0.0, PAGE_RISE_M) * up
+    return eye, problem.region.points_W.mean(axis=0)
+
+
 def _posed_context(problem, poses: dict):
     ctx = problem.twin.diagram.CreateDefaultContext()
     pose_robots(problem.twin, ctx, poses)

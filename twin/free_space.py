@@ -17,19 +17,22 @@ from .typed_yaml import ConfigError
 HORIZONTAL_COS = 0.98  # a triangle whose normal is within 11° of vertical is part of a horizontal surface
 FLOOR_SHARE = 0.25  # the floor: the lowest level holding at least this share of the largest level's area
 LEVEL_BIN_M = 0.01  # heights are levels to 1 cm
+FREE_SPACE_STEP_M = 0.1  # the free-space grid (`auto` bounds and starts, the picture)
+AERIAL_START_Z = 1.0  # m: where `starts: auto` puts a drone, within its z_bounds
 
 
 def horizontal_levels(V: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(heights, areas): the area of near-horizontal triangles (`HORIZONTAL_COS`) at each 1 cm level, either
-    facing (meshes do not agree on winding), lowest level first."""
+    """(heights, areas): the area of near-horizontal triangles (`HORIZONTAL_COS`) in each 1 cm level, either
+    facing (meshes do not agree on winding), and the level's area-weighted height; lowest level first."""
     a, b, c = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
     n = np.cross(b - a, c - a)
     area2 = np.linalg.norm(n, axis=1)
     flat = (area2 > 0) & (np.abs(n[:, 2]) >= HORIZONTAL_COS * np.maximum(area2, 1e-300))
     z = (a[flat, 2] + b[flat, 2] + c[flat, 2]) / 3
     levels = np.round(z / LEVEL_BIN_M).astype(np.int64)
-    keys, inverse = np.unique(levels, return_inverse=True)
-    return keys * LEVEL_BIN_M, np.bincount(inverse, weights=0.5 * area2[flat])
+    _, inverse = np.unique(levels, return_inverse=True)
+    areas = np.bincount(inverse, weights=0.5 * area2[flat])
+    return np.bincount(inverse, weights=0.5 * area2[flat] * z) / areas, areas  # each level's mean height
 
 
 def standable(scene, V, F, height: float, *, n: int = 64) -> bool:
@@ -40,7 +43,7 @@ def standable(scene, V, F, height: float, *, n: int = 64) -> bool:
     area2 = np.linalg.norm(n_W, axis=1)
     z = (a[:, 2] + b[:, 2] + c[:, 2]) / 3
     on = (area2 > 0) & (np.abs(n_W[:, 2]) >= HORIZONTAL_COS * np.maximum(area2, 1e-300)) & \
-        (np.abs(z - height) <= 0.5 * LEVEL_BIN_M)
+        (np.abs(z - height) <= LEVEL_BIN_M)
     if not on.any():
         return False
     rng = np.random.default_rng(0)
@@ -82,6 +85,77 @@ def nearest_free(free, kind: str, params, *, step: float = 0.1, reach: float = 3
             if free(kind, p):
                 return p
     return None
+
+
+def free_space_grid(free, kind: str, lower, upper, z: float | None = None, *, step: float = FREE_SPACE_STEP_M):
+    """(xs, ys, mask): where a robot of `kind` fits on a grid over its xy bounds (ground robots on the floor,
+    aerial ones at height z), by the exact check `free(kind, params)`."""
+    xs = np.arange(lower[0], upper[0] + 1e-9, step)
+    ys = np.arange(lower[1], upper[1] + 1e-9, step)
+    mask = np.zeros((len(ys), len(xs)), bool)
+    for i, y in enumerate(ys):
+        for j, x in enumerate(xs):
+            mask[i, j] = free(kind, np.array([x, y, 0.0]) if kind == "ground" else np.array([x, y, z, 0.0]))
+    return xs, ys, mask
+
+
+def auto_xy_bounds(free, kind: str, lo, hi, z: float | None = None) -> list[list[float]] | None:
+    """`xy_bounds: auto`: the bounding rectangle of where a robot of `kind` fits (`free_space_grid` over the
+    scene's extent lo-hi, aerial robots at height z), or None if it fits nowhere."""
+    xs, ys, mask = free_space_grid(free, kind, lo, hi, z)
+    if not mask.any():
+        return None
+    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+    return [[round(float(xs[cols[0]]), 2), round(float(ys[rows[0]]), 2)],
+            [round(float(xs[cols[-1]]), 2), round(float(ys[rows[-1]]), 2)]]
+
+
+def auto_starts(free, kind: str, count: int, lower, upper, p_WV, taken: list, apart: float,
+                z: float | None = None) -> list[list[float]]:
+    """`starts: auto`: `count` free starts for robots of `kind` in the xy bounds [lower, upper], nearest the
+    virtual camera's position p_WV first but at least a metre from it (an explorer goes there), each facing
+    it, and at least `apart` m (body to body) from every start in `taken` ((kind, params) pairs, extended)."""
+    from .motion.deconflict import robot_distance
+    xs, ys, mask = free_space_grid(free, kind, lower, upper, z, step=2 * FREE_SPACE_STEP_M)
+    cells = [(x, y) for i, y in enumerate(ys) for j, x in enumerate(xs) if mask[i, j]]
+    cells.sort(key=lambda c: (math.hypot(c[0] - p_WV[0], c[1] - p_WV[1]) < 1.0, math.hypot(c[0] - p_WV[0],
+                                                                                       c[1] - p_WV[1])))
+    out = []
+    for x, y in cells:
+        yaw = math.degrees(math.atan2(p_WV[1] - y, p_WV[0] - x)) % 360
+        start = [x, y, yaw] if kind == "ground" else [x, y, z, yaw]
+        q = np.array(start[:-1] + [math.radians(yaw)])
+        if all(robot_distance(kind, q, k, p) >= apart for k, p in taken):
+            out.append([round(float(v), 2) for v in start])
+            taken.append((kind, q))
+            if len(out) == count:
+                break
+    return out
+
+
+def resolve_auto(scenario, free, V, p_WV, *, file) -> list[ConfigError]:
+    """Put the free space's values in place of `xy_bounds: auto` and `starts: auto` in the scenario's fleet;
+    the problems where there is no room."""
+    problems, taken = [], []
+    apart = scenario.mission.robot_margin + max(r.clearance for r in scenario.fleet)
+    for spec in scenario.fleet:
+        if isinstance(spec.starts, list):
+            taken += [(spec.type, start_params(spec, j)) for j in range(len(spec.starts))]
+    lo, hi = V.min(axis=0), V.max(axis=0)
+    for i, spec in enumerate(scenario.fleet):
+        z = None if spec.type == "ground" else float(np.clip(AERIAL_START_Z, *spec.z_bounds))
+        if spec.xy_bounds == "auto":
+            spec.xy_bounds = auto_xy_bounds(free, spec.type, lo, hi, z) or []
+            if not spec.xy_bounds:
+                problems.append(ConfigError(file, f"fleet[{i}].xy_bounds", f"auto: a {spec.type} robot fits "
+                                            "nowhere in the scene (`twin check --free-space PNG` shows it)"))
+        if spec.starts == "auto":
+            (x0, y0), (x1, y1) = spec.xy_bounds or [lo[:2], hi[:2]]
+            spec.starts = auto_starts(free, spec.type, spec.count, [x0, y0], [x1, y1], p_WV, taken, apart, z)
+            if len(spec.starts) < spec.count:
+                problems.append(ConfigError(file, f"fleet[{i}].starts", f"auto: room for {len(spec.starts)} of "
+                                            f"{spec.count} {spec.type} robots, {apart:.2f} m apart"))
+    return problems
 
 
 def start_params(spec, j: int) -> np.ndarray:

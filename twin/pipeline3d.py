@@ -26,7 +26,7 @@ from .placement.species import RobotCamera
 from .placement.visibility import DepthImageVisibility, EmbreeVisibility, ray_scene
 from .plant.bodies import ROBOT_RADIUS
 from .plant.clearance import ClearanceChecker
-from .free_space import start_params, start_problems
+from .free_space import resolve_auto, start_params, start_problems
 from .plant.diagram import Twin, build_twin, render_cameras
 from .plant.geometry import environment_triangles
 from .scenario import Scenario3d, camera_from_spec
@@ -94,17 +94,23 @@ class DrakeDepthRenderer:
         return (np.asarray(img.data)[:, :, 0], intr.focal_x(), intr.focal_y(), intr.center_x(), intr.center_y())
 
 
+def scene_geometry(scenario: Scenario3d, *, file=None, meshcat=None):
+    """(twin, checker, V, F, scene): the diagram, the exact collision check, the environment's triangles and
+    their Embree scene."""
+    twin = build_twin(scenario, file=file or scenario.source_path, meshcat=meshcat)
+    checker = ClearanceChecker(twin, {r.type: r.clearance for r in scenario.fleet})
+    V, F = environment_triangles(checker.query, exclude_frames=checker.robot_frames)
+    return twin, checker, V, F, ray_scene(V, F)
+
+
 def build_problem3d(scenario: Scenario3d, *, seed: int, backend: str = "embree", file=None,
                     meshcat=None) -> Problem3D:
     """The twin, the true geometry's triangles, the region's samples (drawn once, from `seed`) and the types."""
     file = file or scenario.source_path
-    twin = build_twin(scenario, file=file, meshcat=meshcat)
-    clearance = {r.type: r.clearance for r in scenario.fleet}
-    checker = ClearanceChecker(twin, clearance)
-    V, F = environment_triangles(checker.query, exclude_frames=checker.robot_frames)
-    scene = ray_scene(V, F)
+    twin, checker, V, F, scene = scene_geometry(scenario, file=file, meshcat=meshcat)
     vcam = camera_from_spec(scenario.virtual_camera.camera)
     X_WV = virtual_camera_pose(scenario.virtual_camera)
+    raise_problems(resolve_auto(scenario, checker.free, V, X_WV[:3, 3], file=file))  # `auto` bounds and starts
     region = region_samples3d(scenario, scene, V, F, vcam, X_WV, seed=seed, stream=IN_SAMPLE, file=file)
     evaluator = evaluator3d(scenario, region, backend, twin, checker, V, F)
     lo, hi = V.min(axis=0), V.max(axis=0)
@@ -297,12 +303,13 @@ def write_pictures(problem: Problem3D, sensors, assigned: dict, npde_value: floa
                     robots_in_coverage: bool, poses: dict | None = None) -> None:
     """coverage.png, views/<robot>.png for the robots in `assigned` and, given a TwinView, scene.html.
     `poses`: every robot's parameters (default: the assigned pose, else the start)."""
-    from .figures3d import coverage_png, robot_views
+    from .figures3d import coverage_png, page_camera, robot_views
     poses = poses or robot_poses(problem, assigned)
     coverage_png(out / "coverage.png", problem, sensors, poses=poses if robots_in_coverage else None)
     robot_views(out / "views", problem, poses, only=set(assigned))
     if view is not None:
         view.update(poses, sensors, npde=npde_value)
+        view.meshcat.SetCameraPose(*page_camera(problem))  # the saved pages open on the region and the fleet
         (out / "scene.html").write_text(view.meshcat.StaticHtml())
 
 

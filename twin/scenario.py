@@ -259,8 +259,10 @@ class RobotSpec:
     camera_roll_deg: float = 0.0  # turn of the camera about its optical axis: 90 = portrait (tall subjects)
     clearance: float = 0.1  # extra distance kept from obstacles beyond the robot's own radius, m
     z_bounds: list[float] = field(default_factory=lambda: [0.5, 3.0])  # aerial altitude range, m
-    xy_bounds: list[list[float]] = field(default_factory=list)  # [[xmin, ymin], [xmax, ymax]], m (default: scene)
-    starts: list[list[float]] = field(default_factory=list)  # [x, y, (z,) yaw_deg] per robot
+    # [[xmin, ymin], [xmax, ymax]], m (default: the scene's extent); `auto`: where the robot fits (free space)
+    xy_bounds: list[list[float]] | str = field(default_factory=list)
+    # [x, y, (z,) yaw_deg] per robot; `auto`: free places nearest the virtual camera, facing it (free_space.py)
+    starts: list[list[float]] | str = field(default_factory=list)
 
 
 @dataclass
@@ -360,13 +362,20 @@ def validate3d(s: Scenario3d, *, file, earlier=()) -> None:
         camera_ok(r.camera, f"{key}.camera")
         need(len(r.z_bounds) == 2 and 0 < r.z_bounds[0] < r.z_bounds[1], f"{key}.z_bounds",
              f"must be [low, high] with 0 < low < high, got {r.z_bounds}")
-        need(not r.xy_bounds or (len(r.xy_bounds) == 2 and all(len(v) == 2 for v in r.xy_bounds)
-                                 and r.xy_bounds[0][0] < r.xy_bounds[1][0] and r.xy_bounds[0][1] < r.xy_bounds[1][1]),
-             f"{key}.xy_bounds", "must be [[xmin, ymin], [xmax, ymax]] with min < max")
+        if isinstance(r.xy_bounds, str):
+            need(r.xy_bounds == "auto", f"{key}.xy_bounds", f"must be [[xmin, ymin], [xmax, ymax]] or auto, got "
+                 f"{r.xy_bounds!r}")
+        else:
+            need(not r.xy_bounds or (len(r.xy_bounds) == 2 and all(len(v) == 2 for v in r.xy_bounds) and
+                                     r.xy_bounds[0][0] < r.xy_bounds[1][0] and r.xy_bounds[0][1] < r.xy_bounds[1][1]),
+                 f"{key}.xy_bounds", "must be [[xmin, ymin], [xmax, ymax]] with min < max, or auto")
         dims = 3 if r.type == "ground" else 4
-        need(not r.starts or len(r.starts) == r.count, f"{key}.starts", f"needs one start per robot ({r.count})")
-        for j, st in enumerate(r.starts):
-            need(len(st) == dims, f"{key}.starts[{j}]", f"a {r.type} start is {dims} numbers")
+        if isinstance(r.starts, str):
+            need(r.starts == "auto", f"{key}.starts", f"must be a list of [x, y, (z,) yaw_deg] or auto, got "
+                 f"{r.starts!r}")
+        elif need(not r.starts or len(r.starts) == r.count, f"{key}.starts", f"needs one start per robot ({r.count})"):
+            for j, st in enumerate(r.starts):
+                need(len(st) == dims, f"{key}.starts[{j}]", f"a {r.type} start is {dims} numbers")
     camera_ok(s.virtual_camera.camera, "virtual_camera.camera")
     p = s.virtual_camera.pose
     need(len(p.xyz) == 3, "virtual_camera.pose.xyz", "needs 3 values")
