@@ -7,8 +7,8 @@
 # at z = 3.0, is in the box). On this mount plain CC got 0.40 (BUILD_NOTES.md, "Table II, building as it
 # was", before the islands, the polish and the re-seat): level ground Kinects reach only the column's bottom
 # band. The mount that brought CC to ~0.1 (portrait Kinects, two ground Kinects tilted up 40 deg, the box cut
-# 10 cm under the slab) is scenarios/building_portrait.yaml; the optimiser below was tuned on it (the figures
-# in its comments are that mount's).
+# 10 cm under the slab) is scenarios/building_portrait.yaml. The optimiser below is the 3D default, as in every
+# scenario.
 name: building
 description: "Sec. VI-B damaged building: leaning column in a bounding box, 0.5 Mpx/m², 4 ground + 4 aerial"
 seed: 0

@@ -7,7 +7,7 @@
 # The region is what s_v sees of the door (a box). From 0.6 m a Kinect 0.45 m up sees 0.5 m of height: level
 # it covers the door's lower part, tilted up its top.
 name: car_door_room
-description: "Sec. VII car door behind boxes: virtual camera 9 m away at f = 6666 px, 4 ground robots"
+description: "Sec. VII car door behind boxes: virtual camera 10 m away at f = 6666 px, 4 ground robots"
 seed: 0
 environment:
   models:

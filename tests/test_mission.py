@@ -1,4 +1,4 @@
-"""The closed loop in an initially unknown environment (twin/mission.py, `twin run --map unknown`)."""
+"""The closed loop in an initially unknown environment (twin/mission/, `twin run --map unknown`)."""
 import json
 import math
 from pathlib import Path

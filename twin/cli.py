@@ -108,7 +108,7 @@ def cmd_init(args) -> int:
 
 
 def cmd_mission(args, scenario) -> int:
-    """--map unknown | PATH.bt: the closed loop (twin/mission.py); Ctrl-C writes what there is, marked incomplete."""
+    """--map unknown | PATH.bt: the closed loop (twin/mission/); Ctrl-C writes what there is, marked incomplete."""
     from .mission import Mission, MissionError, parse_failures, write_mission_outputs
     from .perception.octomap_map import OccupancyMap
     from .pipeline import summary_npde

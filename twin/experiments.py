@@ -294,7 +294,7 @@ PAPER_3D = {"building": {"cc": (0.206, 0.0246), "glob": (0.564, 0.0835), "unknow
 @dataclass(frozen=True)
 class Job3D:
     scenario: str
-    algorithm: str  # cc | glob (pre-loaded = known map) | unknown (CC in the closed loop, twin/mission.py)
+    algorithm: str  # cc | glob (pre-loaded = known map) | unknown (CC in the closed loop, twin/mission/)
     seed: int
     overrides: str = ""
 
@@ -397,7 +397,7 @@ def experiment_table3d(scenario: str, *, repeats: int, out: Path, seed: int = 0,
              f"Physical limit (no overlap of the best single-robot footprints): NPDE {limit['limit_npde']:.4f}; "
              "best single-robot coverage " + ", ".join(f"{k} {v:.3f}" for k, v in
                                                        limit["single_robot_coverage"].items()), "",
-             f"No-overlap bound over real footprints ({bound['candidates']} candidate poses: the known-map CC "
+             f"Bound over real footprints (the larger of no-overlap and max-fusion; {bound['candidates']} candidate poses: the known-map CC "
              f"layouts' and aimed ones; robots apart): NPDE >= {bound['bound_npde']:.4f} (LP relaxation "
              f"{bound['lp_bound_npde']:.4f}); the best layout of those candidates: {bound['layout_npde']:.4f}"
              f"{'' if bound['layout_apart'] else ' (robots not all apart)'}"

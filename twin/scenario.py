@@ -62,7 +62,7 @@ class DownwardCameras:
 
 @dataclass
 class OptimiserSpec:
-    """Which algorithm places the sensors and its parameters (defaults: the paper's 2D values)."""
+    """Which algorithm places the sensors and its parameters (defaults: `CCConfig`'s)."""
 
     algorithm: str = "cc"  # cc | glob | dgc | greedy
     n: int = 1  # cc: species at the start; glob, dgc: the fixed number of sensors
@@ -285,7 +285,7 @@ class MissionSpec:
     max_rounds: int = 40  # optimise-move rounds at most (a safety cap: CC's own stop rule ends the loop)
     max_sim_time_s: float = 1200.0  # the mission ends after this much simulated time
     capture_period_s: float = 0.5  # simulated time between two depth images of a moving robot
-    step_s: float = 0.1  # simulation step: poses are set and collisions checked this often
+    step_s: float = 0.1  # s of simulated time: the mission reads, guards and checks the simulated fleet this often
     ground_speed: float = 0.4  # m/s (a Create drives at up to 0.5)
     aerial_speed: float = 0.5  # m/s
     acceleration: float = 0.5  # m/s²
@@ -357,7 +357,8 @@ def validate3d(s: Scenario3d, *, file, earlier=()) -> None:
     need(len(s.fleet) > 0 and sum(r.count for r in s.fleet) > 0, "fleet", "is empty: give at least one robot")
     for i, r in enumerate(s.fleet):
         key = f"fleet[{i}]"
-        need(r.type in ROBOT_TYPES, f"{key}.type", f"unknown robot type {r.type!r} (known: {', '.join(ROBOT_TYPES)})")
+        known = need(r.type in ROBOT_TYPES, f"{key}.type",
+                     f"unknown robot type {r.type!r} (known: {', '.join(ROBOT_TYPES)})")
         need(r.count >= 0, f"{key}.count", "must be >= 0")
         camera_ok(r.camera, f"{key}.camera")
         need(len(r.z_bounds) == 2 and 0 < r.z_bounds[0] < r.z_bounds[1], f"{key}.z_bounds",
@@ -373,7 +374,8 @@ def validate3d(s: Scenario3d, *, file, earlier=()) -> None:
         if isinstance(r.starts, str):
             need(r.starts == "auto", f"{key}.starts", f"must be a list of [x, y, (z,) yaw_deg] or auto, got "
                  f"{r.starts!r}")
-        elif need(not r.starts or len(r.starts) == r.count, f"{key}.starts", f"needs one start per robot ({r.count})"):
+        elif known and need(not r.starts or len(r.starts) == r.count, f"{key}.starts",
+                            f"needs one start per robot ({r.count})"):  # a start's length depends on the type
             for j, st in enumerate(r.starts):
                 need(len(st) == dims, f"{key}.starts[{j}]", f"a {r.type} start is {dims} numbers")
     camera_ok(s.virtual_camera.camera, "virtual_camera.camera")

@@ -1,8 +1,8 @@
 """The robustness suite (`twin experiment suite DIR --seeds N`): every 3D scenario of a folder, known map, N seeds.
 
 A change to the optimiser is judged on the whole suite, never on one scene (the habit of COCO/BBOB). Per scene the
-suite reports what a user gets: the median and worst out-of-sample NPDE, the fleet's no-overlap bound over real
-footprints (`pipeline3d.fleet_bound`, the CC layouts' poses among its candidates) and the ratio to it, the
+suite reports what a user gets: the median and worst out-of-sample NPDE, the fleet's bound over real footprints
+(`pipeline3d.fleet_bound`: the larger of the no-overlap and max-fusion bounds, the CC layouts' poses among its candidates) and the ratio to it, the
 failures, and the cost (densities evaluated, wall time). Runs are `experiments.Job3D`s on the executor
 interface, written one file each as they finish, so an interrupted suite resumes.
 """

@@ -1,4 +1,4 @@
-"""Robot failures injected into the closed loop (`twin run --fail ROBOT@SECONDS`, Sec. VII's robustness)."""
+"""Robot failures injected into the closed loop (`twin run --fail ROBOT@SECONDS`; beyond the paper)."""
 from __future__ import annotations
 
 

@@ -7,4 +7,8 @@
   Drake PiecewisePolynomial), `Trajectory` (clamped q(t), delays), `trapezoid_profile`, `wrap_angle`.
 - `deconflict`: `robot_distance(s)` between the robots' shapes, `prioritised_schedule` (start delays in
   priority order), `min_separation`.
+- `planner.lattice_path`: the ground robots' resolution-complete fallback when the roadmap finds nothing;
+  `trajectory.braking_trajectory`: braking along a path at a_max.
+- `tracking`: `FleetController` (computed-torque tracking of every robot's joints) and `SimulatedFleet` (one
+  Drake Simulator over the diagram).
 """

@@ -55,7 +55,8 @@ class StopCriteria:
 
 @dataclass(frozen=True)
 class CCConfig:
-    """Alg. 1's parameters. Defaults are the paper's 2D values (Sec. VI-A)."""
+    """Alg. 1's parameters: the paper's 2D values (Sec. VI-A) where it gives them; σ₀ and γ in physical units,
+    and the refinement step, are ours (docs/paper.md, deviations)."""
 
     # Physical units, (m, degrees): positions and angles of every sensor type alike (Species.unit_steps).
     sigma0: tuple[float, float] = (1.0, 45.0)  # initial step

@@ -1,9 +1,8 @@
 """The elitist (1+λ)-CMA-ES of one species (Igel, Hansen, Roth 2007), with Alg. 1's anti-contraction floor.
 
-Works in the species' normalised parameter box [0, 1]^N (so σ and γ are fractions of the search range; both may
-be given per coordinate).
-Update rules: `../shared/reference/one-plus-lambda-cma.md`; the same as DEAP's `StrategyOnePlusLambda`, which
-the paper used. Ask/tell: `ask()` returns λ candidates, `tell()` takes their fitnesses (lower is better).
+Works in the species' normalised parameter box [0, 1]^N: σ and γ arrive as fractions of the search range, per
+coordinate, converted from the scenario's metres and degrees (`Species.unit_steps`).
+Update rules: Igel, Hansen and Roth (2007), the same as DEAP's `StrategyOnePlusLambda`, which the paper used. Ask/tell: `ask()` returns λ candidates, `tell()` takes their fitnesses (lower is better).
 """
 from __future__ import annotations
 

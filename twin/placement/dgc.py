@@ -4,7 +4,7 @@ Each camera i hovers at (c_i, z_i) with yaw ψ_i looking straight down; its foot
 half-sides z_i tan θ1 (along its x axis) and z_i tan θ2. Area per pixel f_i(q) = a z_i² inside B_i (the b -> 0
 form of [10]'s a(b - z)²; a = uv/f²); combination h(q) = (Σ_{i∈N_q} f_i⁻¹ + w⁻¹)⁻¹; cost H = ∫_Q h(q) dq.
 The gradient is the boundary-plus-interior form of [10] (see `area_per_pixel_gradient`); the control law is
-p_i <- p_i - k ∂H/∂p_i. Reference: ../shared/reference/dgc.md, checked as recorded in BUILD_NOTES.md.
+p_i <- p_i - k ∂H/∂p_i. Reference: Schwager, Julian, Angermann and Rus, "Eyes in the sky" (2011), [10].
 """
 from __future__ import annotations
 

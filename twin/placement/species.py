@@ -150,7 +150,8 @@ class RobotCamera(SensorType):
     """A robot of the 3D fleet (Sec. VI-B): its body pose from the parameters, its camera fixed on the body.
 
     ground: s = [x, y, yaw] on the floor; aerial: s = [x, y, z, yaw]. `X_BC` is the camera in the body frame;
-    `free(params) -> bool` says whether the robot fits there with its clearance (Drake signed distances);
+    `free(params) -> bool` says whether the robot fits there with its clearance (on the true geometry, the exact check
+    `plant.clearance.ClearanceChecker.free`; on a map, the planning world's);
     infeasible candidates are never accepted by the optimisers.
     """
 

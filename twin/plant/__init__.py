@@ -1,1 +1,2 @@
-"""Drake diagram (MultibodyPlant + SceneGraph, environment, robots, RgbdSensors): arrives with issue 3."""
+"""The Drake diagram (MultibodyPlant + SceneGraph, environment, robots, RgbdSensors, the fleet's controller), the
+robots' bodies and the exact collision checks (coal)."""
