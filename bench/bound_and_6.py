@@ -1,4 +1,4 @@
-"""Whether a suite scene's bound is reachable under constraint (6) (BUILD_NOTES.md, "Session 11").
+"""Whether a suite scene's bound is reachable under constraint (6) (docs/results.md, "Constraint (6) against the bound").
 
 For one run of a suite folder: the no-overlap programme's own layout over the run's poses and aimed candidates
 (`placement.bounds.CandidateProgramme`, HiGHS to optimality), that layout cut to (6) (the weakest robot dropped

@@ -1,4 +1,4 @@
-"""How well a saved map's region samples match the true scene (BUILD_NOTES, "Each voxel's own plane").
+"""How well a saved map's region samples match the true scene (BUILD_NOTES.md, "Perception and map").
 
     python bench/map_fidelity.py SCENARIO MAP.bt
 

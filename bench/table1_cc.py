@@ -1,4 +1,4 @@
-"""CC's rows of Table I with and without a target (BUILD_NOTES.md, "Session 11"): for one density, seeds
+"""CC's rows of Table I with and without a target (docs/results.md, "Table I, CC rows with the target"): for one density, seeds
 0..N-1 of `scenarios/polygon2d.yaml`, the mean in-sample and out-of-sample NPDE and the number of cameras,
 once with `target_npde: null` (the paper's order: lowest NPDE, ties to fewer) and once with the given target.
 

@@ -4,7 +4,7 @@
 # surface (and no closer than its 0.5 m minimum range). 4 ground + 4 aerial robots.
 # The paper's mount (Sec. VI-B): every Kinect level and in landscape (camera_tilt_deg 0, camera_roll_deg 0),
 # and the region all that the virtual camera sees in the box around the column, up to the slab (its underside,
-# at z = 3.0, is in the box). On this mount plain CC got 0.40 (BUILD_NOTES.md, "Table II, building as it
+# at z = 3.0, is in the box). On this mount plain CC got 0.40 (docs/results.md, "Table II", building as it
 # was", before the islands, the polish and the re-seat): level ground Kinects reach only the column's bottom
 # band. The mount that brought CC to ~0.1 (portrait Kinects, two ground Kinects tilted up 40 deg, the box cut
 # 10 cm under the slab) is scenarios/building_portrait.yaml. The optimiser below is the 3D default, as in every

@@ -155,7 +155,7 @@ def cc_config(scenario: Scenario) -> CCConfig:
 
 def refined(evaluator, result: PlacementResult, o, *, apart=None, fleet=(), seed: int = 0) -> PlacementResult:
     """Beyond the paper, the refinement step after Alg. 1 (`optimiser.refine`, on by default; BUILD_NOTES.md,
-    "Session 11"): given `fleet` (a 3D fleet's robot types) and constraint (6), which poses the robots hold is
+    "Refinement and bounds"): given `fleet` (a 3D fleet's robot types) and constraint (6), which poses the robots hold is
     chosen again by local search over candidate poses (`swap.swapped_result`: Alg. 1 keeps the places its species
     first found); then the layout is polished by one CMA-ES over all its sensors (`polish.polished_result`:
     Alg. 1 moves one sensor at a time, and where footprints meet two must move together). The polish's first

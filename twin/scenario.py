@@ -280,7 +280,7 @@ class MissionSpec:
     """The closed loop of Sec. VI-B (`twin run --map unknown`): mapping, optimising, moving."""
 
     map_resolution: float = 0.1  # OctoMap leaf size, m (paper's [11])
-    depth_noise: bool = True  # Kinect depth noise and quantisation (BUILD_NOTES.md, "Perception")
+    depth_noise: bool = True  # Kinect depth noise and quantisation (BUILD_NOTES.md, "Perception and map")
     cc_iterations: int = 25  # CC iterations between two moves (paper)
     max_rounds: int = 40  # optimise-move rounds at most (a safety cap: CC's own stop rule ends the loop)
     max_sim_time_s: float = 1200.0  # the mission ends after this much simulated time

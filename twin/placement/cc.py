@@ -61,7 +61,7 @@ class CCConfig:
     # Physical units, (m, degrees): positions and angles of every sensor type alike (Species.unit_steps).
     sigma0: tuple[float, float] = (1.0, 45.0)  # initial step
     gamma: tuple[float, float] = (0.05, 2.0)  # anti-contraction floor (lines 12-13)
-    floor: str = "std"  # γ bounds σ√C_ii ("std") or, as printed, σ²C_ii ("variance"); see BUILD_NOTES.md
+    floor: str = "std"  # γ bounds σ√C_ii ("std") or, as printed, σ²C_ii ("variance"); see BUILD_NOTES.md, "CC (Alg. 1)"
     lambda_: int = 8  # offspring per species and iteration (4 + 3 ln N for N = 4; the paper does not say)
     n_initial: int = 1  # species at line 1
     fixed_n: bool = False  # True: lines 15-21 never run

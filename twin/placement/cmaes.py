@@ -18,7 +18,7 @@ class OnePlusLambdaCMA:
         (then σ starts at its largest entry and C at diag((sigma0 / σ)²)); lambda_: offspring per generation;
     gamma: Alg. 1 lines 12-13, the floor under the search distribution (0 disables it), a number or (N,), applied to
         every per-coordinate standard deviation σ√C_ii (`floor="std"`, the default) or, literally as
-        printed in the paper, to every diagonal entry of σ²C (`floor="variance"`); see BUILD_NOTES.md;
+        printed in the paper, to every diagonal entry of σ²C (`floor="variance"`); see BUILD_NOTES.md, "CC (Alg. 1)";
     periodic: (N,) bool, dimensions that wrap (an angle) instead of being clipped to the box.
     """
 

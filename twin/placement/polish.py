@@ -3,10 +3,10 @@
 Alg. 1 improves one species at a time against the others' representatives. Where two footprints meet, a better
 layout often needs both sensors to move together (one drone up while the other comes down), and no single
 species' step is accepted for that. Started at CC's incumbent with a small step, a CMA-ES over all sensors makes
-those moves (the building's known map: BUILD_NOTES.md, "Session 6"). pycma rather than the species' elitist
+those moves (the building's known map, session 6). pycma rather than the species' elitist
 (1+λ) rule, because its weighted recombination and full covariance learn the joint moves: from one building
-start the (1+λ) rule stalled at 0.138-0.141, where variants of this polish reached 0.114-0.132 (BUILD_NOTES.md,
-"How the polish was chosen"). The sensors keep their number and types. A candidate that collides (its type's
+start the (1+λ) rule stalled at 0.138-0.141, where variants of this polish reached 0.114-0.132 (session 6, in
+git's history of BUILD_NOTES.md). The sensors keep their number and types. A candidate that collides (its type's
 `feasible`) or puts two robots too close (`apart`) is penalised and never taken, nor one that breaks constraint
 (6): the result is as feasible as the start.
 

@@ -5,7 +5,7 @@ whose footprint half overlaps another's, or a robot it dropped under T_c, stays 
 should hold is a combinatorial choice (of the facility-location kind), and a local search over candidate poses
 makes it: add a candidate where a type has room, or put a candidate in a robot's place, whichever lowers eq. (9)
 most, until no move does. It sees eq. (9) exactly (f_c, occlusion and all), so what it keeps is a real layout;
-the joint polish (`polish.py`) then refines it continuously. Measured on the suite: BUILD_NOTES.md, "Session 11".
+the joint polish (`polish.py`) then refines it continuously. Measured on the suite: BUILD_NOTES.md, "Refinement and bounds".
 """
 from __future__ import annotations
 
