@@ -246,3 +246,22 @@ def test_three_ground_robots_that_trade_places_in_a_ring_all_get_there():
         np.testing.assert_allclose(mission.motion.by_name[name].q[:2], goal[:2], atol=0.01)
     assert any(e["event"] == "goal-cycle" for e in mission.events)
     assert mission.world.collisions == {"robot_environment": 0, "robot_robot": 0}
+
+
+def test_a_robot_standing_at_its_home_where_a_goal_is_waits_aside_and_the_goal_is_reached():
+    # starts near the virtual camera are where layouts want robots: going "home" would leave it in the way
+    from twin.pipeline3d import build_problem3d
+    from twin.scenario import load_scenario
+    problem = build_problem3d(load_scenario(MUSEUM, override_text="{region: {samples: 200}}"), seed=0)
+    mission = Mission(problem, seed=0)
+    mission.capture()
+    g0, g1 = [r for r in mission.robots if r.kind == "ground"][:2]
+    goals = {g1.name: g0.q.copy()}  # g1 must go where g0 stands, at g0's home
+    aside = mission._out_of_the_way(goals)
+    assert set(aside) == {g0.name} and not np.allclose(aside[g0.name], g0.q)
+    rule = mission._apart_rule.kinds_apart
+    assert rule(g0.kind, aside[g0.name], g1.kind, goals[g1.name])  # apart from the goal it was in the way of
+    assert all(rule(g0.kind, aside[g0.name], o.kind, o.q) for o in mission.robots if o is not g0 and o is not g1)
+    assert mission.motion.move({**goals, **aside}) == []
+    np.testing.assert_allclose(g1.q[:2], goals[g1.name][:2], atol=0.01)
+    assert mission.world.collisions == {"robot_environment": 0, "robot_robot": 0}

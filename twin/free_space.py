@@ -110,16 +110,22 @@ def auto_xy_bounds(free, kind: str, lo, hi, z: float | None = None) -> list[list
             [round(float(xs[cols[-1]]), 2), round(float(ys[rows[-1]]), 2)]]
 
 
-def auto_starts(free, kind: str, count: int, lower, upper, p_WV, taken: list, apart: float,
+def auto_starts(free, kind: str, count: int, lower, upper, X_WV, taken: list, apart: float,
                 z: float | None = None) -> list[list[float]]:
     """`starts: auto`: `count` free starts for robots of `kind` in the xy bounds [lower, upper], nearest the
-    virtual camera's position p_WV first but at least a metre from it (an explorer goes there), each facing
-    it, and at least `apart` m (body to body) from every start in `taken` ((kind, params) pairs, extended)."""
+    virtual camera s_v (pose X_WV) first, but behind it and at least a metre from it (the explorer goes to s_v,
+    and the layout wants the places between s_v and what it sees), each facing s_v, and at least `apart` m
+    (body to body) from every start in `taken` ((kind, params) pairs, extended)."""
     from .motion.deconflict import robot_distance
+    p_WV, z_V = X_WV[:3, 3], X_WV[:3, 2]
     xs, ys, mask = free_space_grid(free, kind, lower, upper, z, step=2 * FREE_SPACE_STEP_M)
     cells = [(x, y) for i, y in enumerate(ys) for j, x in enumerate(xs) if mask[i, j]]
-    cells.sort(key=lambda c: (math.hypot(c[0] - p_WV[0], c[1] - p_WV[1]) < 1.0, math.hypot(c[0] - p_WV[0],
-                                                                                       c[1] - p_WV[1])))
+
+    def order(c):
+        d = math.hypot(c[0] - p_WV[0], c[1] - p_WV[1])
+        return (c[0] - p_WV[0]) * z_V[0] + (c[1] - p_WV[1]) * z_V[1] > 0, d < 1.0, d  # behind s_v first
+
+    cells.sort(key=order)
     out = []
     for x, y in cells:
         yaw = math.degrees(math.atan2(p_WV[1] - y, p_WV[0] - x)) % 360
@@ -133,7 +139,7 @@ def auto_starts(free, kind: str, count: int, lower, upper, p_WV, taken: list, ap
     return out
 
 
-def resolve_auto(scenario, free, V, p_WV, *, file) -> list[ConfigError]:
+def resolve_auto(scenario, free, V, X_WV, *, file) -> list[ConfigError]:
     """Put the free space's values in place of `xy_bounds: auto` and `starts: auto` in the scenario's fleet;
     the problems where there is no room."""
     problems, taken = [], []
@@ -151,7 +157,7 @@ def resolve_auto(scenario, free, V, p_WV, *, file) -> list[ConfigError]:
                                             "nowhere in the scene (`twin check --free-space PNG` shows it)"))
         if spec.starts == "auto":
             (x0, y0), (x1, y1) = spec.xy_bounds or [lo[:2], hi[:2]]
-            spec.starts = auto_starts(free, spec.type, spec.count, [x0, y0], [x1, y1], p_WV, taken, apart, z)
+            spec.starts = auto_starts(free, spec.type, spec.count, [x0, y0], [x1, y1], X_WV, taken, apart, z)
             if len(spec.starts) < spec.count:
                 problems.append(ConfigError(file, f"fleet[{i}].starts", f"auto: room for {len(spec.starts)} of "
                                             f"{spec.count} {spec.type} robots, {apart:.2f} m apart"))

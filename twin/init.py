@@ -4,7 +4,7 @@
 
 From the meshes alone it finds the floor (a raised one too) and moves the scene so that it lies at z = 0, where
 the ground robots stand; it takes the region from what the virtual camera sees, the robots' xy bounds from
-the free space and their starts from free places near the virtual camera (`free_space.py`). The file it writes
+the free space and their starts from free places behind the virtual camera (`free_space.py`). The file it writes
 says what each value is and where it came from; it is then loaded and built as `twin check` does.
 """
 from __future__ import annotations
@@ -95,7 +95,7 @@ def init_scenario(meshes, view_from, view_at, *, out, hfov: float = 60.0, resolu
                  z_max=z_max)
     scenario, (_, checker, V, F, scene) = _geometry(data, out)
     X_WV = virtual_camera_pose(scenario.virtual_camera)
-    problems = resolve_auto(scenario, checker.free, V, X_WV[:3, 3], file=out)
+    problems = resolve_auto(scenario, checker.free, V, X_WV, file=out)
     if problems:
         raise problems[0]
     data = draft(meshes, view_from, view_at, hfov=hfov, resolution=resolution, fleet=fleet, out=out, shift=shift,
@@ -153,7 +153,7 @@ def render(data: dict, facts: dict, fleet: str) -> str:
                          f"{AERIAL_CEILING_GAP} m under the scene's top (z = {facts['top']:.2f})")
         lines += [f"    xy_bounds: {_flow(r['xy_bounds'])}  # where it fits in the scene (free space; `auto` "
                   "derives it again)",
-                  f"    starts: {_flow(r['starts'])}  # free, apart, near the virtual camera and facing it "
+                  f"    starts: {_flow(r['starts'])}  # free, apart, behind the virtual camera and facing it "
                   "(`auto` derives them again)"]
     lines += ["optimiser:  # the 3D defaults (patience 100, the refinement step on); the target below",
               "  algorithm: cc", "  target_npde: 0.01  # paper, 3D: stop below 1 %", ""]

@@ -110,7 +110,7 @@ def build_problem3d(scenario: Scenario3d, *, seed: int, backend: str = "embree",
     twin, checker, V, F, scene = scene_geometry(scenario, file=file, meshcat=meshcat)
     vcam = camera_from_spec(scenario.virtual_camera.camera)
     X_WV = virtual_camera_pose(scenario.virtual_camera)
-    raise_problems(resolve_auto(scenario, checker.free, V, X_WV[:3, 3], file=file))  # `auto` bounds and starts
+    raise_problems(resolve_auto(scenario, checker.free, V, X_WV, file=file))  # `auto` bounds and starts
     region = region_samples3d(scenario, scene, V, F, vcam, X_WV, seed=seed, stream=IN_SAMPLE, file=file)
     evaluator = evaluator3d(scenario, region, backend, twin, checker, V, F)
     lo, hi = V.min(axis=0), V.max(axis=0)

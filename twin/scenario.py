@@ -261,7 +261,7 @@ class RobotSpec:
     z_bounds: list[float] = field(default_factory=lambda: [0.5, 3.0])  # aerial altitude range, m
     # [[xmin, ymin], [xmax, ymax]], m (default: the scene's extent); `auto`: where the robot fits (free space)
     xy_bounds: list[list[float]] | str = field(default_factory=list)
-    # [x, y, (z,) yaw_deg] per robot; `auto`: free places nearest the virtual camera, facing it (free_space.py)
+    # [x, y, (z,) yaw_deg] per robot; `auto`: free places behind the virtual camera, facing it (free_space.py)
     starts: list[list[float]] | str = field(default_factory=list)
 
 

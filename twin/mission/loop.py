@@ -138,18 +138,23 @@ class Mission:
                       [(self._type_of(r).camera, self._type_of(r).X_WC(r.q)) for r in self.robots if r.alive])
 
     def _out_of_the_way(self, goals: dict) -> dict:
-        """Robots the layout does not use stay where they are, unless they stand where a layout robot must go:
-        those go back to where they started (free, and apart from the other starts)."""
+        """Robots the layout does not use stay, unless they stand where a layout robot must go: those wait aside
+        (`FleetPlanner.aside`; their home may be the very place the goal needs)."""
         out = {}
         for p in self.robots:
             if not p.alive or p.name in goals:
                 continue
-            for name, g in goals.items():
-                if not self._apart_rule.kinds_apart(self._by_name[name].kind, g, p.kind, p.q):
-                    out[p.name] = self._home[p.name]
-                    self.events.append({"t": round(self.t, 2), "event": "out-of-the-way", "robot": p.name,
-                                        "for": name})
-                    break
+            blocked = [n for n, g in goals.items() if not self._apart_rule.kinds_apart(self._by_name[n].kind, g,
+                                                                                        p.kind, p.q)]
+            if not blocked:
+                continue
+            avoid = [(self._by_name[n].kind, g) for n, g in {**goals, **out}.items()] + \
+                [(o.kind, o.q) for o in self.robots if o is not p and o.name not in goals and o.name not in out]
+            place = self.motion.planner.aside(p, avoid)
+            if place is not None:
+                out[p.name] = place
+                self.events.append({"t": round(self.t, 2), "event": "out-of-the-way", "robot": p.name,
+                                    "for": blocked[0], "at": [round(float(v), 3) for v in place]})
         return out
 
     def _layout_after_move(self, goals: dict, unreachable: list) -> dict:

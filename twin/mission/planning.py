@@ -108,23 +108,31 @@ class FleetPlanner:
         self.timings.plan += time.perf_counter() - t0
         return traj
 
+    def aside(self, r: FleetRobot, avoid) -> np.ndarray | None:
+        """A place where robot r can wait out of the way: its home, else a free place on the map 0.8-2.4 m from
+        where it stands, apart from every (kind, q) of `avoid` (other robots, goals). None if there is none."""
+        apart = self.apart_rule.kinds_apart
+        around = [np.concatenate([r.q[:2] + d * np.array([math.cos(a), math.sin(a)]), r.q[2:]])
+                  for d in (0.8, 1.2, 1.6, 2.4) for a in np.linspace(0, 2 * math.pi, 8, endpoint=False)]
+        for place in [self.homes[r.name]] + around:
+            if all(apart(r.kind, place, kind, q) for kind, q in avoid) and self.planning_world().free(r.kind, place):
+                return place
+        return None
+
     def parker(self, goals: dict) -> tuple[str, np.ndarray] | None:
-        """A robot of a cycle of `goals` and a place where it can wait: its home, else a free place on the map
-        0.8-1.6 m from where it stands, apart from every other robot and goal. None when there is no cycle or
-        no such place."""
+        """A robot of a cycle of `goals` and a place where it can wait (`aside`: apart from every other robot and
+        goal). None when there is no cycle or no such place."""
         by_name, apart = self.by_name, self.apart_rule.kinds_apart
         cycle = goal_cycle(goals, lambda a, b: not apart(by_name[a].kind, goals[a], by_name[b].kind, by_name[b].q))
         for name in cycle:
             r = by_name[name]
-            around = [np.concatenate([r.q[:2] + d * np.array([math.cos(a), math.sin(a)]), r.q[2:]])
-                      for d in (0.8, 1.2, 1.6) for a in np.linspace(0, 2 * math.pi, 8, endpoint=False)]
-            for place in [self.homes[name]] + around:
-                if all(apart(r.kind, place, o.kind, o.q) for o in self.robots if o is not r) and \
-                        all(apart(r.kind, place, by_name[n].kind, g) for n, g in goals.items() if n != name) and \
-                        self.planning_world().free(r.kind, place):
-                    self.events.append({"t": round(self.world.t, 2), "event": "goal-cycle", "robots": cycle,
-                                        "waits": name, "at": [round(float(v), 3) for v in place]})
-                    return name, place
+            avoid = [(o.kind, o.q) for o in self.robots if o is not r] + \
+                [(by_name[n].kind, g) for n, g in goals.items() if n != name]
+            place = self.aside(r, avoid)
+            if place is not None:
+                self.events.append({"t": round(self.world.t, 2), "event": "goal-cycle", "robots": cycle,
+                                    "waits": name, "at": [round(float(v), 3) for v in place]})
+                return name, place
         return None
 
     def plan_all(self, goals: dict, static: tuple, standing: tuple = ()) -> tuple[dict, list]:
