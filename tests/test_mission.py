@@ -265,3 +265,21 @@ def test_a_robot_standing_at_its_home_where_a_goal_is_waits_aside_and_the_goal_i
     assert mission.motion.move({**goals, **aside}) == []
     np.testing.assert_allclose(g1.q[:2], goals[g1.name][:2], atol=0.01)
     assert mission.world.collisions == {"robot_environment": 0, "robot_robot": 0}
+
+
+def test_a_robot_that_still_stands_at_its_layout_pose_keeps_it_when_a_new_goal_fails():
+    # the new layout gave its samples to a pose whose robot never got there: the old one still stands and sees
+    from twin.pipeline3d import build_problem3d
+    from twin.placement.result import PlacedSensor
+    from twin.scenario import load_scenario
+    problem = build_problem3d(load_scenario(MUSEUM, override_text="{region: {samples: 100}}"), seed=0)
+    mission = Mission(problem, seed=0)
+    a, b, c = mission.robots[0], mission.robots[1], mission.robots[2]
+    pose = lambda r: PlacedSensor(mission._type_of(r), r.q.copy())
+    mission.layout = {a.name: pose(a), c.name: pose(c)}
+    c.q = c.q + np.array([0.5, 0.0, 0.0])  # c left its pose (sent aside): it holds none now
+    goals = {b.name: pose(b)}
+    assert set(mission._layout_after_move(goals, unreachable=[b.name])) == {a.name}
+    assert set(mission._layout_after_move(goals, unreachable=[])) == {a.name, b.name}
+    a.alive = False
+    assert set(mission._layout_after_move(goals, unreachable=[])) == {b.name}

@@ -159,17 +159,13 @@ class Mission:
 
     def _layout_after_move(self, goals: dict, unreachable: list) -> dict:
         """The robots that hold a layout pose after a move: those that reached their goals, and those of the
-        previous layout that could not leave it (they still stand there and see)."""
-        by_name = self._by_name
-        layout = {}
-        for name, s in goals.items():
-            r = by_name[name]
-            if not r.alive:
-                continue
-            if name not in unreachable:
+        previous layout still where it put them (no goal, or one they could not reach): they stand and see, and
+        a pose that lost its robot must not take their coverage with it."""
+        layout = {name: s for name, s in goals.items() if self._by_name[name].alive and name not in unreachable}
+        for name, s in self.layout.items():
+            r = self._by_name[name]
+            if name not in layout and r.alive and np.allclose(r.q, s.params, atol=1e-6):
                 layout[name] = s
-            elif name in self.layout and np.allclose(r.q, self.layout[name].params, atol=1e-6):
-                layout[name] = self.layout[name]
         return layout
 
     def _inject_faults(self, trajs: dict) -> None:
