@@ -40,9 +40,9 @@ from .world import FleetRobot, Timings, World
 
 
 import logging  # noqa: E402
-
 # pydrake logs through Python's logging; SceneGraphCollisionChecker says "Allocating contexts" at every build
 logging.getLogger("drake").setLevel(logging.WARNING)
+HOLD_TOL = 0.02  # m and rad: a robot this near its layout pose holds it (the simulated fleet settles within mm)
 
 
 
@@ -164,7 +164,7 @@ class Mission:
         layout = {name: s for name, s in goals.items() if self._by_name[name].alive and name not in unreachable}
         for name, s in self.layout.items():
             r = self._by_name[name]
-            if name not in layout and r.alive and np.allclose(r.q, s.params, atol=1e-6):
+            if name not in layout and r.alive and np.allclose(r.q, s.params, atol=HOLD_TOL):
                 layout[name] = s
         return layout
 
