@@ -97,3 +97,21 @@ def test_a_move_past_a_brick_is_caught_between_two_free_poses():
     # a move beside it, 5 cm clear all the way: free when the move is short, refused (early) when long
     assert all(c.swept_free("ground", [x, 0.35, 0.0], [x + 0.04, 0.35, 0.0], need=R) for x in np.arange(-1, 1, 0.04))
     assert not c.swept_free("ground", [-1.0, 0.35, 0.0], [1.0, 0.35, 0.0], need=R)
+
+
+def test_a_convex_shape_is_a_solid_and_a_mesh_a_surface(tmp_path):
+    # Drake's Convex is the hull of its mesh, a solid: a body wholly inside it collides. A Mesh is checked as its
+    # triangles (the stated limit): the same body inside a closed mesh larger than itself touches nothing.
+    import coal
+    from pydrake.geometry import Convex, Mesh
+    from twin.plant.clearance import coal_geometry
+    obj = write_obj(tmp_path / "cube.obj", [((0.0, 0.0, 0.0), (2.0, 2.0, 2.0))])
+    ball = coal.Sphere(0.2)
+
+    def hits(shape, p):
+        res = coal.CollisionResult()
+        return coal.collide(coal_geometry(shape), coal.Transform3s(), ball,
+                            coal.Transform3s(np.eye(3), np.asarray(p, float)), coal.CollisionRequest(), res) > 0
+
+    assert hits(Convex(obj), [0, 0, 0]) and hits(Convex(obj), [1.1, 0, 0]) and not hits(Convex(obj), [1.3, 0, 0])
+    assert not hits(Mesh(obj), [0, 0, 0]) and hits(Mesh(obj), [1.1, 0, 0])

@@ -23,7 +23,8 @@ CLEARANCE_CAP = 0.5  # m: `clearance` reports at most this (farther is far enoug
 
 
 def coal_geometry(shape):
-    """The coal geometry of a Drake shape in its own frame (a mesh: its triangles, non-convex)."""
+    """The coal geometry of a Drake shape in its own frame (a mesh: its triangles, non-convex, a surface; a
+    Convex: its hull, a solid)."""
     import coal
     from pydrake.geometry import Box, Capsule, Convex, Cylinder, Ellipsoid, HalfSpace, Mesh, Sphere
     from .geometry import shape_triangles
@@ -39,11 +40,14 @@ def coal_geometry(shape):
         return coal.Ellipsoid(shape.a(), shape.b(), shape.c())
     if isinstance(shape, HalfSpace):
         return coal.Halfspace(np.array([0.0, 0.0, 1.0]), 0.0)  # Drake's: z <= 0 in its frame
-    if isinstance(shape, (Mesh, Convex)):
-        V, F = shape_triangles(Mesh(shape.source(), shape.scale3()) if isinstance(shape, Convex) else shape)
-        if isinstance(shape, Convex):  # Drake's Convex is the mesh's hull
-            from scipy.spatial import ConvexHull
-            F = ConvexHull(V).simplices
+    if isinstance(shape, Convex):  # Drake's Convex is the mesh's hull, a solid: so is coal's (GJK)
+        V, _ = shape_triangles(Mesh(shape.source(), shape.scale3()))
+        points = coal.StdVec_Vec3s()
+        for p in np.asarray(V, float):
+            points.append(p)
+        return coal.Convex.convexHull(points, False, "")
+    if isinstance(shape, Mesh):
+        V, F = shape_triangles(shape)
         bvh = coal.BVHModelOBBRSS()
         bvh.beginModel(len(F), len(V))
         bvh.addVertices(np.ascontiguousarray(V, float))
