@@ -15,7 +15,8 @@ chromium:
 	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
 	    echo "make setup: installing chromium (apt-get) for the page test"; \
 	    export DEBIAN_FRONTEND=noninteractive; \
-	    apt-get install -y -q chromium >/dev/null 2>&1 || { apt-get update -q >/dev/null && apt-get install -y -q chromium >/dev/null; }; \
+	    apt-get install -y -q chromium >/dev/null 2>&1 || { apt-get update -q >/dev/null && apt-get install -y -q chromium >/dev/null; } || \
+	      echo "make setup: apt-get could not install chromium (offline?); the page test will fail until it is installed" >&2; \
 	  else \
 	    echo "make setup: chromium is not installed and cannot be from here (needs root and apt-get); the page test will fail until it is (apt-get install chromium)" >&2; \
 	  fi; }

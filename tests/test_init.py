@@ -81,3 +81,20 @@ def test_starts_and_bounds_auto_in_any_scenario_are_free_apart_and_in_the_room(t
     for t in p.types:  # the museum's room is 8 m x 6 m inside its walls: the bounds are inside them, and reach
         # them but for the body and its clearance (0.3-0.4 m) and a grid step
         assert -4.0 < t.lower[0] < -3.4 and 3.4 < t.upper[0] < 4.0 and -3.0 < t.lower[1] < -2.4 < 2.4 < t.upper[1] < 3.0
+
+
+def test_auto_starts_for_no_robots_take_no_room_and_init_refuses_a_bad_view_in_one_line(tmp_path, capsys):
+    from twin.free_space import auto_starts
+    free = lambda kind, q: True
+    taken = []
+    assert auto_starts(free, "ground", 0, [-2, -2], [2, 2], np.eye(4), taken, 0.25) == [] and taken == []
+    assert len(auto_starts(free, "ground", 2, [-2, -2], [2, 2], np.eye(4), taken, 0.25)) == 2 and len(taken) == 2
+    mesh = tmp_path / "room.obj"
+    raised_room(mesh)
+    for argv, expected in ((["--hfov", "0"], "--hfov: must lie strictly between 0 and 180"),
+                           (["--view-at", "0", "-0.5", "1.7"], "--view-at: must differ from --view-from")):
+        assert main(["init", str(mesh), "--view-from", "0", "-0.5", "1.7", "--view-at", "0", "1.9", "1.7", *argv,
+                     "--out", str(tmp_path / "s.yaml")]) == 2
+        (line,) = capsys.readouterr().err.strip().splitlines()
+        assert expected in line
+    assert not (tmp_path / "s.yaml").exists()

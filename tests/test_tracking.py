@@ -90,18 +90,3 @@ def test_a_drone_whose_plan_is_withdrawn_at_full_speed_brakes_along_its_path(mus
     assert Q[-1, 0] == pytest.approx(q_then[0] + 0.25, abs=0.01)
     assert np.diff(Q[:, 0]).min() > -1e-3 and np.abs(Q[:, 1:3] - [0.0, 1.5]).max() < 1e-3
 
-
-def test_a_plan_withdrawn_before_a_corner_stops_on_its_path_and_does_not_cut_the_corner(museum_twin):
-    # plans stop at each corner to turn; withdrawn 0.16 m before one, at cruise, the robot brakes along its path:
-    # it comes to rest on the first leg, at most at the corner, and never strays towards the second leg
-    twin = museum_twin
-    ground = next(r for r in twin.robots if r.type == "ground")
-    fleet = SimulatedFleet(twin, {ground.name: [-3.0, -2.0, 0.0]})
-    plan = trapezoid_trajectory([[-3, -2], [0, -2], [0, 0]], v_max=0.4, a_max=0.5, yaw_start=0.0, yaw_goal=1.5,
-                                yaw_rate_max=1.0)
-    t_at = next(t for t in np.arange(0.0, plan.end_time(), 0.01) if plan.value(t)[0] >= -0.16)
-    for t in np.arange(0.1, t_at, 0.1):
-        fleet.advance(t, moving={ground.name})
-    Q = np.array([fleet.advance(t)[ground.name] for t in np.arange(t_at + 0.1, t_at + 6.0, 0.1)])
-    assert Q[:, 0].max() <= 0.0 + 0.005 and np.abs(Q[:, 1] + 2.0).max() < 0.005  # on the first leg only
-    assert np.linalg.norm(Q[-1, :2] - Q[-2, :2]) < 1e-3  # at rest

@@ -8,6 +8,39 @@ from .placement.camera import as_matrix, in_field_of_view
 from .placement.region3d import sample_surfaces_in_box
 from .placement.visibility import cast_rays
 
+def report(problem, *, bound_candidates: int = 500, free_space=None) -> list[str]:
+    """`twin check`'s lines on a built problem: what it is, how much of `region.box` the virtual camera sees,
+    the floor, the fleet's bound (over `bound_candidates` poses per robot type; 0: skipped) against the target,
+    and the free-space PNG when `free_space` names one."""
+    from .free_space import floor_advice, scene_floor
+    from .pipeline3d import fleet_bound
+    from .scenario import scenario_summary
+    p, scenario = problem, problem.scenario
+    lines = [f"ok: {scenario_summary(scenario)}; diagram built, {len(p.F)} triangles, {p.region.size} samples"]
+    rg = scenario.region
+    if rg.box is not None and not rg.all_surfaces:
+        seen = region_seen_fraction(p.scene, p.V, p.F, p.virtual_camera, p.X_WV, rg.box)
+        lines.append(f"region: the virtual camera sees {seen:.0%} of the surface inside region.box" +
+                     ("" if seen >= 0.99 else "; the samples lie on that part only (region.all_surfaces: true "
+                      "requires all of it)"))
+    floor = scene_floor(p.scene, p.V, p.F)
+    if any(t.kind == "ground" for t in p.types):
+        lines.append("floor: none found (no large horizontal surface with room above it): ground robots stand on "
+                     "z = 0; add a floor box if the scene has none" if floor is None else
+                     f"floor: z = {floor:.3f}" + (f" ({floor_advice(floor)})" if floor_advice(floor) else ""))
+    if bound_candidates:
+        b = fleet_bound(p, candidates=bound_candidates, time_limit=60.0)
+        target = scenario.optimiser.target_npde
+        lines.append(f"bound: no layout of this fleet gets below NPDE {b['bound_npde']:.4f} on these samples (best "
+                     f"layout found {b['layout_npde']:.4f}, {bound_candidates} candidate poses per robot type)" +
+                     ("" if target is None or b["bound_npde"] <= target else
+                      f"; the target {target} is out of this fleet's reach: add robots or lower region.density"))
+    if free_space:
+        draw_free_space(p, free_space)
+        lines.append(f"free space: {free_space}")
+    return lines
+
+
 def region_seen_fraction(scene, V, F, camera, X_WV, box, *, m: int = 2000, seed: int = 0) -> float:
     """The share of the surface inside `box` (m points uniform by area) that the virtual camera sees: inside its
     field of view and depth range, and nothing in between. A region whose box the camera sees a small part of

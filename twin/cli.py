@@ -51,59 +51,27 @@ def _warn(rec: dict, scenario) -> None:
 
 
 def cmd_check(args) -> int:
-    """Validate completely (every problem at once, `main`), then say what a run can expect: the part of the
-    region box the virtual camera sees, the floor, the fleet's bound; the free space as a PNG on request."""
+    """Validate completely (every problem at once, `main`), then say what a run can expect (`checks.report`)."""
     from .scenario import Scenario3d, scenario_summary
     scenario = _scenario(args)
     if not isinstance(scenario, Scenario3d):
         print(f"ok: {scenario_summary(scenario)}")
         return 0
-    from .checks import draw_free_space, region_seen_fraction
-    from .free_space import floor_height
-    from .pipeline3d import build_problem3d, fleet_bound
-    p = build_problem3d(scenario, seed=scenario.seed, file=args.scenario)
-    print(f"ok: {scenario_summary(scenario)}; diagram built, {len(p.F)} triangles, {p.region.size} samples")
-    rg = scenario.region
-    if rg.box is not None and not rg.all_surfaces:
-        seen = region_seen_fraction(p.scene, p.V, p.F, p.virtual_camera, p.X_WV, rg.box)
-        print(f"region: the virtual camera sees {seen:.0%} of the surface inside region.box" +
-              ("" if seen >= 0.99 else "; the samples lie on that part only (region.all_surfaces: true requires "
-               "all of it)"))
-    floor = floor_height(p.scene, p.V, p.F, below=float(p.V[:, 2].min()) + 3.0)
-    if floor is not None and any(t.kind == "ground" for t in p.types):
-        print(f"floor: z = {floor:.3f}" + ("" if abs(floor) <= 0.01 else " (ground robots stand on z = 0: move the "
-                                             f"model by {-floor:+.3f} m in z, with the region and the virtual camera)"))
-    if args.bound:
-        b = fleet_bound(p, candidates=args.bound_candidates, time_limit=60.0)
-        target = scenario.optimiser.target_npde
-        print(f"bound: no layout of this fleet gets below NPDE {b['bound_npde']:.4f} on these samples (best "
-              f"layout found {b['layout_npde']:.4f}, {args.bound_candidates} candidate poses per robot type)" +
-              ("" if target is None or b["bound_npde"] <= target else
-               f"; the target {target} is out of this fleet's reach: add robots or lower region.density"))
-    if args.free_space:
-        draw_free_space(p, args.free_space)
-        print(f"free space: {args.free_space}")
+    from .checks import report
+    from .pipeline3d import build_problem3d
+    problem = build_problem3d(scenario, seed=scenario.seed, file=args.scenario)
+    for line in report(problem, bound_candidates=args.bound_candidates if args.bound else 0,
+                       free_space=args.free_space):
+        print(line)
     return 0
 
 
 def cmd_init(args) -> int:
-    """Write a scenario from meshes and a view (`init.init_scenario`), then check it as `twin check` does."""
-    from .init import init_scenario
-    from .pipeline3d import build_problem3d
-    from .scenario import load_scenario, scenario_summary
-    out = Path(args.out)
-    if out.exists() and not args.force:
-        raise ConfigError(out, "--out", "exists already; give another file or --force to replace it")
-    out.parent.mkdir(parents=True, exist_ok=True)  # the meshes' paths are written relative to it
-    text, facts = init_scenario(args.meshes, args.view_from, args.view_at, out=out, hfov=args.hfov,
-                                resolution=args.resolution, fleet=args.fleet)
-    out.write_text(text)
-    if facts["shift"]:
-        print(f"floor: z = {facts['floor']:.3f} in the mesh; the scene is moved by {facts['shift']:+.3f} m in z")
-    scenario = load_scenario(out)
-    problem = build_problem3d(scenario, seed=scenario.seed, file=out)
-    print(f"wrote {out}: {scenario_summary(scenario)}; checked: {len(problem.F)} triangles, {problem.region.size} "
-          f"samples, every start free. Next: twin check {out} (the bound), twin run {out} --out DIR")
+    """Write a scenario from meshes and a view, then check it (`init.write_scenario`)."""
+    from .init import write_scenario
+    for line in write_scenario(args.meshes, args.view_from, args.view_at, out=Path(args.out), hfov=args.hfov,
+                               resolution=args.resolution, fleet=args.fleet, force=args.force):
+        print(line)
     return 0
 
 

@@ -71,6 +71,24 @@ def floor_height(scene, V: np.ndarray, F: np.ndarray, *, below: float | None = N
     return float(next(h for h, s in levels if s >= FLOOR_SHARE * largest))
 
 
+FLOOR_SEARCH_M = 3.0  # the floor is looked for within this of the scene's lowest point (not a roof or a deck)
+FLOOR_MOVE_M = 0.005  # a floor this far from z = 0 or nearer is at z = 0
+
+
+def scene_floor(scene, V, F) -> float | None:
+    """The scene's floor (`floor_height`), looked for in its bottom FLOOR_SEARCH_M."""
+    return floor_height(scene, V, F, below=float(V[:, 2].min()) + FLOOR_SEARCH_M)
+
+
+def floor_advice(floor: float | None) -> str:
+    """What to do about a floor that is not at z = 0 ("" when it is, or when there is none)."""
+    if floor is None or abs(floor) <= FLOOR_MOVE_M:
+        return ""
+    return (f"the scene's floor is at z = {floor:.3f}, and ground robots stand on z = 0: move the model by "
+            f"{-floor:+.3f} m in z (environment.models[].xyz), with the region and the virtual camera, or write "
+            "the scenario with `twin init`")
+
+
 def nearest_free(free, kind: str, params, *, step: float = 0.1, reach: float = 3.0, lower=None, upper=None):
     """The free pose nearest `params` in the plane (the same height and yaw), on rings `step` apart out to
     `reach` m, within [lower, upper] in x and y when given; None if there is none. `free(kind, params)` is the
@@ -117,6 +135,8 @@ def auto_starts(free, kind: str, count: int, lower, upper, X_WV, taken: list, ap
     and the layout wants the places between s_v and what it sees), each facing s_v, and at least `apart` m
     (body to body) from every start in `taken` ((kind, params) pairs, extended)."""
     from .motion.deconflict import robot_distance
+    if count <= 0:
+        return []
     p_WV, z_V = X_WV[:3, 3], X_WV[:3, 2]
     xs, ys, mask = free_space_grid(free, kind, lower, upper, z, step=2 * FREE_SPACE_STEP_M)
     cells = [(x, y) for i, y in enumerate(ys) for j, x in enumerate(xs) if mask[i, j]]
@@ -183,12 +203,8 @@ def start_problems(scenario, checker, scene, V, F, *, file) -> list[ConfigError]
             if checker.free(spec.type, q):
                 continue
             if floor is None:
-                floor = floor_height(scene, V, F, below=float(V[:, 2].min()) + 3.0)
-            hint = []
-            if spec.type == "ground" and floor is not None and abs(floor) > 0.01:
-                hint.append(f"the scene's floor is at z = {floor:.3f}, and ground robots stand on z = 0: move the "
-                            f"model by {-floor:+.3f} m in z (environment.models[].xyz), with the region and the "
-                            "virtual camera")
+                floor = scene_floor(scene, V, F)
+            hint = [floor_advice(floor)] if spec.type == "ground" and floor_advice(floor) else []
             near = nearest_free(checker.free, spec.type, q)
             hint.append("no free position within 3 m" if near is None else
                         f"the nearest free position is [{near[0]:.2f}, {near[1]:.2f}]")

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .typed_yaml import ConfigError, load_typed
+from .typed_yaml import ConfigError, load_typed, raise_problems
 
 KINECT = {"focal": 531.0, "pixel_size": [1.0, 1.0], "fov_deg": [62.0, 48.0], "range": [0.5, 5.0],
           "resolution": [640, 480]}  # the paper's robots' camera (Sec. VI-B)
@@ -77,7 +77,7 @@ def init_scenario(meshes, view_from, view_at, *, out, hfov: float = 60.0, resolu
                   fleet: str = "museum") -> tuple[str, dict]:
     """(YAML text, facts): the scenario for `meshes` seen from view_from towards view_at, with its comments.
     Raises ConfigError for a missing mesh or a fleet that does not fit."""
-    from .free_space import floor_height, resolve_auto
+    from .free_space import FLOOR_MOVE_M, resolve_auto, scene_floor
     from .pipeline3d import virtual_camera_pose
     out = Path(out)
     for m in meshes:
@@ -85,23 +85,51 @@ def init_scenario(meshes, view_from, view_at, *, out, hfov: float = 60.0, resolu
             raise ConfigError(m, "MESH", "no such file (give the scene's OBJ, glTF, SDF or URDF files)")
     if fleet not in PRESETS:
         raise ConfigError("--fleet", "", f"unknown preset {fleet!r} (known: {', '.join(PRESETS)})")
+    if not 0 < hfov < 180:
+        raise ConfigError("--hfov", "", f"must lie strictly between 0 and 180 degrees, got {hfov}")
+    if np.allclose(view_from, view_at):
+        raise ConfigError("--view-at", "", "must differ from --view-from (the point the view looks at)")
     data = draft(meshes, view_from, view_at, hfov=hfov, resolution=resolution, fleet=fleet, out=out)
     _, (_, _, V, F, scene) = _geometry(data, out)
-    floor = floor_height(scene, V, F, below=float(V[:, 2].min()) + 3.0)
-    shift = 0.0 if floor is None or abs(floor) < 0.005 else -floor
+    floor = scene_floor(scene, V, F)
+    shift = 0.0 if floor is None or abs(floor) <= FLOOR_MOVE_M else -floor
     top = float(V[:, 2].max()) + shift
     z_max = max(1.0, min(AERIAL_Z_MAX, top - AERIAL_CEILING_GAP))
     data = draft(meshes, view_from, view_at, hfov=hfov, resolution=resolution, fleet=fleet, out=out, shift=shift,
                  z_max=z_max)
     scenario, (_, checker, V, F, scene) = _geometry(data, out)
     X_WV = virtual_camera_pose(scenario.virtual_camera)
-    problems = resolve_auto(scenario, checker.free, V, X_WV, file=out)
-    if problems:
-        raise problems[0]
+    raise_problems(resolve_auto(scenario, checker.free, V, X_WV, file=out))
     data = draft(meshes, view_from, view_at, hfov=hfov, resolution=resolution, fleet=fleet, out=out, shift=shift,
                  z_max=z_max, bounds=[r.xy_bounds for r in scenario.fleet], starts=[r.starts for r in scenario.fleet])
     facts = {"floor": floor, "shift": shift, "top": top, "triangles": len(F)}
     return render(data, facts, fleet), facts
+
+
+def write_scenario(meshes, view_from, view_at, *, out: Path, hfov: float, resolution, fleet: str,
+                   force: bool = False) -> list[str]:
+    """`twin init`: write the scenario (`init_scenario`) to `out`, then load and build it as `twin check` does;
+    the lines to print. An existing `out` is kept unless `force`."""
+    from .pipeline3d import build_problem3d
+    from .scenario import load_scenario, scenario_summary
+    if out.exists() and not force:
+        raise ConfigError(out, "--out", "exists already; give another file or --force to replace it")
+    out.parent.mkdir(parents=True, exist_ok=True)  # the meshes' paths are written relative to it
+    text, facts = init_scenario(meshes, view_from, view_at, out=out, hfov=hfov, resolution=resolution,
+                                fleet=fleet)
+    out.write_text(text)
+    lines = []
+    if facts["shift"]:
+        lines.append(f"floor: z = {facts['floor']:.3f} in the mesh; the scene is moved by {facts['shift']:+.3f} m in z")
+    elif facts["floor"] is None:
+        lines.append("floor: none found (no large horizontal surface with room above it; a mesh in other units or "
+                     "with y up has none at z): the scene is left where it is")
+    scenario = load_scenario(out)
+    problem = build_problem3d(scenario, seed=scenario.seed, file=out)
+    lines.append(f"wrote {out}: {scenario_summary(scenario)}; checked: {len(problem.F)} triangles, "
+                 f"{problem.region.size} samples, every start free. Next: twin check {out} (the bound), "
+                 f"twin run {out} --out DIR")
+    return lines
 
 
 def _flow(value) -> str:
@@ -123,7 +151,7 @@ def render(data: dict, facts: dict, fleet: str) -> str:
                                                                        if facts["shift"] else ""))
     lines = [f"# Written by `twin init` from {len(data['environment']['models'])} mesh(es), "
              f"{facts['triangles']} triangles. Check it with `twin check`; run it with `twin run`.",
-             f"name: {data['name']}", f"description: {_flow(data['description'])}",
+             f"name: {_flow(data['name'])}", f"description: {_flow(data['description'])}",
              "seed: 0  # the runs' seed (`twin run --seed N` overrides it)",
              "environment:", f"  models:  # {floor_note}"]
     for m in data["environment"]["models"]:

@@ -49,9 +49,12 @@ class Checks:
 
     def __init__(self, file, earlier=()):
         self.file, self.found = file, list(earlier)
+        # a value that did not load keeps its default: a check of its section would report that default, so the
+        # section's checks are skipped (`fleet[0].count: two` does not also say fleet[0].starts needs 1 start)
+        self.unsound = {e.key.rsplit(".", 1)[0] for e in self.found if not e.problem.startswith("unknown key")}
 
     def __call__(self, ok: bool, key: str, problem: str) -> bool:
-        if not ok:
+        if not ok and not any(key == u or key.startswith((u + ".", u + "[")) for u in self.unsound):
             self.found.append(ConfigError(self.file, key, problem))
         return ok
 

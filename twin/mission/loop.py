@@ -151,10 +151,9 @@ class Mission:
             avoid = [(self._by_name[n].kind, g) for n, g in {**goals, **out}.items()] + \
                 [(o.kind, o.q) for o in self.robots if o is not p and o.name not in goals and o.name not in out]
             place = self.motion.planner.aside(p, avoid)
-            if place is not None:
-                out[p.name] = place
-                self.events.append({"t": round(self.t, 2), "event": "out-of-the-way", "robot": p.name,
-                                    "for": blocked[0], "at": [round(float(v), 3) for v in place]})
+            out[p.name] = self._home[p.name] if place is None else place  # no room aside: home, as before
+            self.events.append({"t": round(self.t, 2), "event": "out-of-the-way", "robot": p.name,
+                                "for": blocked[0], "at": [round(float(v), 3) for v in out[p.name]]})
         return out
 
     def _layout_after_move(self, goals: dict, unreachable: list) -> dict:

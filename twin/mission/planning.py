@@ -110,10 +110,13 @@ class FleetPlanner:
 
     def aside(self, r: FleetRobot, avoid) -> np.ndarray | None:
         """A place where robot r can wait out of the way: its home, else a free place on the map 0.8-2.4 m from
-        where it stands, apart from every (kind, q) of `avoid` (other robots, goals). None if there is none."""
+        where it stands within its type's bounds, apart from every (kind, q) of `avoid` (other robots, goals).
+        None if there is none."""
         apart = self.apart_rule.kinds_apart
+        t = next(t for t in self.problem.types if t.spec is r.spec)
         around = [np.concatenate([r.q[:2] + d * np.array([math.cos(a), math.sin(a)]), r.q[2:]])
                   for d in (0.8, 1.2, 1.6, 2.4) for a in np.linspace(0, 2 * math.pi, 8, endpoint=False)]
+        around = [p for p in around if np.all(p[:-1] >= t.lower[:-1]) and np.all(p[:-1] <= t.upper[:-1])]
         for place in [self.homes[r.name]] + around:
             if all(apart(r.kind, place, kind, q) for kind, q in avoid) and self.planning_world().free(r.kind, place):
                 return place
