@@ -279,6 +279,7 @@ def test_a_robot_that_still_stands_at_its_layout_pose_keeps_it_when_a_new_goal_f
     mission.layout = {a.name: pose(a), c.name: pose(c)}
     c.q = c.q + np.array([0.5, 0.0, 0.0])  # c left its pose (sent aside): it holds none now
     a.q = a.q + 0.004  # a settled 4 mm off it (a drone's tracking error): it still holds it
+    a.q[-1] += 2 * np.pi  # and its simulated yaw joint wound on a full turn past the optimiser's [0, 2π)
     goals = {b.name: pose(b)}
     assert set(mission._layout_after_move(goals, unreachable=[b.name])) == {a.name}
     assert set(mission._layout_after_move(goals, unreachable=[])) == {a.name, b.name}

@@ -36,13 +36,12 @@ from .faults import Faults
 from .motion import FleetMotion
 from .placement_round import MissionError, PlacementRound
 from .record import draw_map_view, map_classes
-from .world import FleetRobot, Timings, World
+from .world import FleetRobot, Timings, World, at_pose
 
 
 import logging  # noqa: E402
 # pydrake logs through Python's logging; SceneGraphCollisionChecker says "Allocating contexts" at every build
 logging.getLogger("drake").setLevel(logging.WARNING)
-HOLD_TOL = 0.02  # m and rad: a robot this near its layout pose holds it (the simulated fleet settles within mm)
 
 
 
@@ -163,7 +162,7 @@ class Mission:
         layout = {name: s for name, s in goals.items() if self._by_name[name].alive and name not in unreachable}
         for name, s in self.layout.items():
             r = self._by_name[name]
-            if name not in layout and r.alive and np.allclose(r.q, s.params, atol=HOLD_TOL):
+            if name not in layout and r.alive and at_pose(r.q, s.params):
                 layout[name] = s
         return layout
 

@@ -15,6 +15,7 @@ import numpy as np
 from ..motion.trajectory import Trajectory, braking_trajectory
 from .guard import blocked_ahead, bump_ahead, obstacle_trees, would_bump
 from .planning import FleetPlanner
+from .world import at_pose
 
 MAX_WAIT_S = 30.0  # s: a robot the guard holds longer than this gives up its goal
 
@@ -51,7 +52,7 @@ class FleetMotion:
                 self.move({parker: goals[parker]}, one_by_one=one_by_one, break_cycles=False)
         static = tuple(r for r in self.robots if r.name not in goals)  # parked robots are obstacles
         # robots at their goals already stay: paths keep off them where they can (exactly: the schedule)
-        there = {n for n, g in goals.items() if np.allclose(self.by_name[n].q, g, atol=1e-3)}
+        there = {n for n, g in goals.items() if at_pose(self.by_name[n].q, g)}
         standing = tuple(self.by_name[n] for n in there)
         goals = {n: g for n, g in goals.items() if n not in there}
         trajs, failed, waiting = self._arrange(goals, static, standing)

@@ -15,7 +15,7 @@ import numpy as np
 
 from ..motion.deconflict import robot_distance
 from ..motion.tracking import SimulatedFleet
-from ..motion.trajectory import trapezoid_trajectory
+from ..motion.trajectory import trapezoid_trajectory, wrap_angle
 from ..perception.cloud import depth_image_to_cloud_W
 from ..perception.lidar import planar_scan_W
 from ..plant.bodies import BODIES, ROBOT_RADIUS
@@ -34,6 +34,16 @@ class FleetRobot:
     alive: bool = True
     travelled: float = 0.0
     goal: np.ndarray | None = None
+
+
+HOLD_TOL = 0.02  # m and rad: a robot this near a pose stands at it (the simulated fleet settles within mm)
+
+
+def at_pose(q, params, tol: float = HOLD_TOL) -> bool:
+    """Does a robot at q stand at `params` (position within tol, yaw within tol modulo 2π: the simulated yaw
+    joint winds on past 2π, the optimiser's yaw lies in [0, 2π))?"""
+    q, params = np.asarray(q, float), np.asarray(params, float)
+    return bool(np.all(np.abs(q[:-1] - params[:-1]) <= tol) and abs(wrap_angle(q[-1] - params[-1])) <= tol)
 
 
 @dataclass
