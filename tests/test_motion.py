@@ -388,3 +388,25 @@ def test_braking_stops_on_the_path_within_the_limits(t, distance):
     if t == 10.2:  # already braking to the end of the segment: that is the stop
         assert np.allclose(Q[-1], [4.0, 0.0, 0.0], atol=1e-6)
     assert braking_trajectory(tr, tr.end_time() + 1.0, 0.5).polynomial is None  # at rest: it holds
+
+
+def test_trapezoids_over_tiny_steps_and_wound_yaws_always_build_and_end_at_the_goal():
+    # a closed-loop run once stopped on "Times must be in increasing order". Knots a rounding would put at or
+    # before the last one are dropped.
+    # a segment a hair longer than v²/a has a cruise too short to move a break time at t ~ 1e2-1e4 s
+    for t0 in (0.0, 78.3, 1e4):
+        traj = trapezoid_trajectory([[0, 0], [0.32 + 1e-15, 0]], v_max=0.4, a_max=0.5, yaw_start=0.0, yaw_goal=0.0,
+                                    yaw_rate_max=1.57, t0=t0)
+        assert traj.value(traj.end_time())[0] == pytest.approx(0.32) and traj.end_time() == pytest.approx(t0 + 1.6)
+    rng = np.random.default_rng(3)
+    for _ in range(300):
+        n = int(rng.integers(1, 5))
+        P = np.cumsum(rng.choice([0.0, 1e-10, 1e-9, 2e-9, 1e-6, 0.01, 0.5], size=(n, 2)) *
+                      rng.choice([-1, 1], size=(n, 2)), axis=0)
+        yaw0 = float(rng.choice([0.0, 6.66, -12.5])) + float(rng.choice([0.0, 1e-10, 1e-9, 1e-6]))
+        goal = float(rng.choice([0.0, 0.38, 6.2831853]))
+        traj = trapezoid_trajectory(list(P), v_max=0.4, a_max=0.5, yaw_start=yaw0, yaw_goal=goal,
+                                    yaw_rate_max=1.57, t0=float(rng.choice([0.0, 78.3, 1e4])))
+        end = traj.value(traj.end_time())
+        np.testing.assert_allclose(end[:2], P[-1], atol=1e-9)
+        assert abs(wrap_angle(end[-1] - goal)) < 1e-6

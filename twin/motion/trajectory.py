@@ -138,13 +138,15 @@ def trapezoid_trajectory(waypoints, *, v_max: float, a_max: float, yaw_start: fl
     def turn(target: float):
         nonlocal t, yaw
         delta = float(wrap_angle(target - yaw))
+        if abs(delta) <= _EPS:  # no turn: no knots (a zero-length one would repeat a break time)
+            return
         sign = 1.0 if delta >= 0 else -1.0
         for tk, s, sd in trapezoid_profile(abs(delta), yaw_rate_max, yaw_acc_max)[1:]:
-            breaks.append(t + tk)
-            q.append(np.append(p, yaw + sign * s))
-            qd.append(np.append(np.zeros(d), sign * sd))
-        if abs(delta) > _EPS:
-            t, yaw = breaks[-1], yaw + delta
+            if t + tk > breaks[-1]:
+                breaks.append(t + tk)
+                q.append(np.append(p, yaw + sign * s))
+                qd.append(np.append(np.zeros(d), sign * sd))
+        t, yaw = breaks[-1], yaw + delta
 
     length = 0.0
     for p_next in P[1:]:
@@ -156,9 +158,10 @@ def trapezoid_trajectory(waypoints, *, v_max: float, a_max: float, yaw_start: fl
             turn(math.atan2(step[1], step[0]))
         u = step / L
         for tk, s, sd in trapezoid_profile(L, v_max, a_max)[1:]:
-            breaks.append(t + tk)
-            q.append(np.append(p + s * u, yaw))
-            qd.append(np.append(sd * u, 0.0))
+            if t + tk > breaks[-1]:  # times must increase: a knot rounding puts on the last one is dropped
+                breaks.append(t + tk)
+                q.append(np.append(p + s * u, yaw))
+                qd.append(np.append(sd * u, 0.0))
         q[-1][:d] = p_next  # exact vertex, no rounding from p + L u
         t, p, length = breaks[-1], p_next, length + L
     turn(yaw_goal)
