@@ -139,7 +139,11 @@ def _flow(value) -> str:
     import yaml
     if isinstance(value, str):
         return json.dumps(value)
-    return yaml.safe_dump(value, default_flow_style=True, width=10_000).strip()
+    class Plain(yaml.SafeDumper):  # a value repeated is written again, never as an anchor and alias
+        def ignore_aliases(self, data):
+            return True
+
+    return yaml.dump(value, Dumper=Plain, default_flow_style=True, width=10_000).strip()
 
 
 def render(data: dict, facts: dict, fleet: str) -> str:
@@ -160,14 +164,14 @@ def render(data: dict, facts: dict, fleet: str) -> str:
     lines += ["virtual_camera:  # where the user wants to see from (--view-from, --view-at, moved with the scene)",
               f"  camera:  # --hfov {cam['fov_deg']} deg over {cam['resolution'][0]} px: f = (w/2) / tan(hfov/2); "
               "the vertical angle follows from the image's aspect",
-              f"    {{focal: {cam['focal']}, pixel_size: [1.0, 1.0], fov_deg: {cam['fov_deg']}, "
+              f"    {{focal: {cam['focal']}, pixel_size: {_flow(cam['pixel_size'])}, fov_deg: {cam['fov_deg']}, "
               f"range: {_flow(cam['range'])}, resolution: {_flow(cam['resolution'])}}}",
               f"    # range: the region is what it sees up to {SUBJECT_DEPTH_FACTOR} x the distance to --view-at",
               f"  pose: {{xyz: {_flow(vc['pose']['xyz'])}, look_at: {_flow(vc['pose']['look_at'])}}}",
               "region:  # what the virtual camera sees (eq. 9's samples); add `box: [xmin, ymin, zmin, xmax, ymax, "
               "zmax]` to keep part of it",
               "  density: null  # the virtual camera's own density (eq. 2): as sharp as its image; or px/m²",
-              "  samples: 2000",
+              f"  samples: {data['region']['samples']}  # m of eq. (9)",
               f"fleet:  # preset `{fleet}` (twin init --fleet: {', '.join(PRESETS)}): the paper's Kinects"]
     for r in data["fleet"]:
         what = "a Create-like base" if r["type"] == "ground" else "a quadrotor"
@@ -184,5 +188,6 @@ def render(data: dict, facts: dict, fleet: str) -> str:
                   f"    starts: {_flow(r['starts'])}  # free, apart, behind the virtual camera and facing it "
                   "(`auto` derives them again)"]
     lines += ["optimiser:  # the 3D defaults (patience 100, the refinement step on); the target below",
-              "  algorithm: cc", "  target_npde: 0.01  # paper, 3D: stop below 1 %", ""]
+              f"  algorithm: {data['optimiser']['algorithm']}",
+              f"  target_npde: {data['optimiser']['target_npde']}  # paper, 3D: stop below 1 %", ""]
     return "\n".join(lines)
