@@ -98,3 +98,16 @@ def test_auto_starts_for_no_robots_take_no_room_and_init_refuses_a_bad_view_in_o
         (line,) = capsys.readouterr().err.strip().splitlines()
         assert expected in line
     assert not (tmp_path / "s.yaml").exists()
+
+
+def test_render_writes_what_the_draft_holds_and_no_yaml_aliases():
+    from twin.init import draft, render
+    d = draft(["scan/room.obj"], [0, 0, 1], [1, 1, 1], hfov=40, resolution=(640, 480), fleet="museum",
+              out=Path("scenarios/room.yaml"), bounds=[[[0, 0], [1, 1]]] * 2,
+              starts=[[[0.5, 0.5, 0.0]] * 4, [[0.5, 0.5, 1.0, 0.0]] * 4])
+    d["region"]["samples"], d["optimiser"]["target_npde"] = 750, 0.02
+    text = render(d, {"floor": 0.0, "shift": 0.0, "top": 3.0, "triangles": 12}, "museum")
+    data = yaml.safe_load(text)
+    assert "&id" not in text and "*id" not in text  # a repeated start is written out, not aliased
+    assert data["region"]["samples"] == 750 and data["optimiser"]["target_npde"] == 0.02
+    assert data["fleet"][1]["starts"] == [[0.5, 0.5, 1.0, 0.0]] * 4
