@@ -21,36 +21,38 @@ FREE_SPACE_STEP_M = 0.1  # the free-space grid (`auto` bounds and starts, the pi
 AERIAL_START_Z = 1.0  # m: where `starts: auto` puts a drone, within its z_bounds
 
 
-def horizontal_levels(V: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(heights, areas): the area of near-horizontal triangles (`HORIZONTAL_COS`) in each 1 cm level, either
-    facing (meshes do not agree on winding), and the level's area-weighted height; lowest level first."""
+def horizontal_triangles(V: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(indices into F, areas, centroid heights) of the near-horizontal triangles (`HORIZONTAL_COS`), either
+    facing (meshes do not agree on winding)."""
     a, b, c = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
     n = np.cross(b - a, c - a)
     area2 = np.linalg.norm(n, axis=1)
-    flat = (area2 > 0) & (np.abs(n[:, 2]) >= HORIZONTAL_COS * np.maximum(area2, 1e-300))
-    z = (a[flat, 2] + b[flat, 2] + c[flat, 2]) / 3
-    levels = np.round(z / LEVEL_BIN_M).astype(np.int64)
-    _, inverse = np.unique(levels, return_inverse=True)
-    areas = np.bincount(inverse, weights=0.5 * area2[flat])
-    return np.bincount(inverse, weights=0.5 * area2[flat] * z) / areas, areas  # each level's mean height
+    flat = np.flatnonzero((area2 > 0) & (np.abs(n[:, 2]) >= HORIZONTAL_COS * np.maximum(area2, 1e-300)))
+    return flat, 0.5 * area2[flat], (a[flat, 2] + b[flat, 2] + c[flat, 2]) / 3
 
 
-def standable(scene, V, F, height: float, *, n: int = 64) -> bool:
+def horizontal_levels(V: np.ndarray, F: np.ndarray, tris=None) -> tuple[np.ndarray, np.ndarray]:
+    """(heights, areas): the area of the near-horizontal triangles (`horizontal_triangles`, or `tris` as it
+    returns them) in each 1 cm level, and the level's area-weighted height; lowest level first."""
+    _, area, z = tris if tris is not None else horizontal_triangles(V, F)
+    _, inverse = np.unique(np.round(z / LEVEL_BIN_M).astype(np.int64), return_inverse=True)
+    areas = np.bincount(inverse, weights=area)
+    return np.bincount(inverse, weights=area * z) / areas, areas  # each level's mean height
+
+
+def standable(scene, V, F, height: float, *, n: int = 64, tris=None) -> bool:
     """Is the horizontal level at `height` something to stand on: above most of its area (n points), is there
     room for the ground robot's body (`BODIES`), as there is over a floor and not over a slab's underside?"""
-    a, b, c = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
-    n_W = np.cross(b - a, c - a)
-    area2 = np.linalg.norm(n_W, axis=1)
-    z = (a[:, 2] + b[:, 2] + c[:, 2]) / 3
-    on = (area2 > 0) & (np.abs(n_W[:, 2]) >= HORIZONTAL_COS * np.maximum(area2, 1e-300)) & \
-        (np.abs(z - height) <= LEVEL_BIN_M)
+    flat, area, z = tris if tris is not None else horizontal_triangles(V, F)
+    on = np.abs(z - height) <= LEVEL_BIN_M
     if not on.any():
         return False
     rng = np.random.default_rng(0)
-    tri = rng.choice(np.flatnonzero(on), size=n, p=area2[on] / area2[on].sum())
+    tri = rng.choice(flat[on], size=n, p=area[on] / area[on].sum())
+    a, b, c = V[F[tri, 0]], V[F[tri, 1]], V[F[tri, 2]]
     u = rng.random((n, 2))
     u = np.where(u.sum(axis=1, keepdims=True) > 1, 1 - u, u)  # uniform on each triangle
-    p_W = a[tri] + u[:, :1] * (b[tri] - a[tri]) + u[:, 1:] * (c[tri] - a[tri])
+    p_W = a + u[:, :1] * (b - a) + u[:, 1:] * (c - a)
     p_W[:, 2] = height + 0.01
     t, _, _ = cast_rays(scene, p_W, np.tile([0.0, 0.0, 1.0], (n, 1)))
     return bool(np.mean(t > BODIES["ground"].height) >= 0.5)
@@ -61,10 +63,11 @@ def floor_height(scene, V: np.ndarray, F: np.ndarray, *, below: float | None = N
     least FLOOR_SHARE of the largest such level's area (a ceiling or a roof may be as large, and is higher;
     rubble and table tops are smaller). With `below`, only the levels under that height count. None if there
     is no such level."""
-    heights, areas = horizontal_levels(V, F)
+    tris = horizontal_triangles(V, F)  # once, for every level tried
+    heights, areas = horizontal_levels(V, F, tris)
     keep = np.ones(len(heights), bool) if below is None else heights < below
     big = keep & (areas >= FLOOR_SHARE * areas[keep].max()) if keep.any() else keep
-    levels = [(h, s) for h, s in zip(heights[big], areas[big]) if standable(scene, V, F, h)]
+    levels = [(h, s) for h, s in zip(heights[big], areas[big]) if standable(scene, V, F, h, tris=tris)]
     if not levels:
         return None
     largest = max(s for _, s in levels)
