@@ -15,6 +15,7 @@ import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "bench"))
 
 from twin.pipeline import build_problem, run_algorithm  # noqa: E402
 from twin.placement.cost import CachedNetwork, Sensor  # noqa: E402
@@ -64,6 +65,63 @@ def bench_table1_runs(densities=(0.15, 0.3, 0.5), seed: int = 0) -> None:
         r = run_algorithm(problem, algorithm="cc", seed=seed)
         print(f"one Table I CC run, d = {d} Mpx/m², seed {seed}: {time.perf_counter() - t0:.1f} s wall, "
               f"{r.evaluations} evaluations, {len(r.sensors)} sensors, NPDE {r.npde:.4f}")
+
+
+def bench_evaluator(names=("museum", "warehouse", "assembled", "warehouse aimed"), lam: int = 8,
+                    rounds: int = 3) -> None:
+    """Issue 18: candidate evaluations/s (density + visibility, m = 2000), today's path beside the one before
+    it, in one run, interleaved (best of `rounds` 1-s windows each, as the machine's speed drifts):
+    `all rays` (a ray to every sample, as before issue 18), `culled` (rays only where d > 0, one pose a call),
+    `batched` (λ poses a call, as CC's species ask), and the Embree limit: the batched path's own rays alone.
+    Poses are drawn as CC's new species are (`sample_initial`); `aimed` turns each toward a sample of the
+    region, as CC's candidates soon are, so more samples are in view (more rays, more of eq. 1).
+    `assembled` is the warehouse's region among 1.4M triangles (bench/scenes.py)."""
+    from scenes import assembled
+    from twin.pipeline3d import build_problem3d
+    from twin.placement.camera import as_matrix, pixel_density_T
+    from twin.placement.cost import NPDEEvaluator
+    from twin.placement.visibility import EmbreeVisibility
+    for name in names:
+        scene = "warehouse" if name == "assembled" else name.split()[0]
+        problem = build_problem3d(load_scenario(ROOT / "scenarios" / f"{scene}.yaml"), seed=0)
+        ev, region, V, F = problem.evaluator, problem.evaluator.region, problem.V, problem.F
+        if name == "assembled":
+            V, F = assembled(V, F, 1_000_000)
+            ev = NPDEEvaluator(region, combination=ev.combination,
+                               visibility=EmbreeVisibility(V, F, region.points_W, region.normals_W))
+        vis, p_WQ, n_W = ev.visibility, region.points_W.T.copy(), region.normals_W.T.copy()
+        rng = np.random.default_rng(1)
+        poses = []
+        for t in problem.types * (64 // len(problem.types)):
+            q = t.sample_initial(rng)
+            if name.endswith("aimed"):  # yaw toward a random sample of the region
+                p_WA = region.points_W[rng.integers(region.size)]
+                q[-1] = np.arctan2(p_WA[1] - q[1], p_WA[0] - q[0]) % (2 * np.pi)
+            poses.append(Sensor(t.camera, t.X_WC(q)))
+        batches = [poses[a:a + lam] for a in range(0, len(poses), lam)]
+        rays = []
+        for batch in batches:
+            X = [as_matrix(s.X_WC) for s in batch]
+            rays.append((np.array([M[:3, 3] for M in X]),
+                         [np.flatnonzero(pixel_density_T(s.camera, M, p_WQ, n_W)) for s, M in zip(batch, X)]))
+        it = iter(range(10**12))
+
+        def all_rays():  # eq. (2) as before issue 18
+            s = poses[next(it) % len(poses)]
+            np.where(vis(s.camera, s.X_WC), pixel_density_T(s.camera, as_matrix(s.X_WC), p_WQ, n_W), 0.0)
+
+        paths = {"all rays": (all_rays, 1), "culled": (lambda: ev.density(poses[next(it) % len(poses)]), 1),
+                 "batched": (lambda: ev.densities(batches[next(it) % len(batches)]), lam),
+                 "rays alone": (lambda: vis.seen_many(*rays[next(it) % len(rays)]), lam)}
+        best = dict.fromkeys(paths, 0.0)
+        for _ in range(rounds):
+            for key, (fn, per_call) in paths.items():
+                best[key] = max(best[key], per_call * rate(fn, 1.0))
+        n_rays = np.mean([sum(len(w) for w in r[1]) / lam for r in rays])
+        print(f"{name} ({len(F):,} triangles, m = {region.size}, {n_rays:.0f} rays per pose, λ = {lam}): "
+              f"evaluations/s " + ", ".join(f"{k} {v:,.0f}" for k, v in best.items())
+              + f"; batched / all rays {best['batched'] / best['all rays']:.1f}x, "
+              f"batched / rays alone {best['batched'] / best['rays alone']:.2f}")
 
 
 def bench_3d_backends(names=("museum", "warehouse")) -> None:
@@ -139,6 +197,7 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="only the evaluator figures")
     args = ap.parse_args()
     bench_cache()
+    bench_evaluator()
     bench_3d_backends()
     if not args.quick:
         bench_museum_run()

@@ -1,4 +1,5 @@
 """The 3D twin on Drake: diagrams build and render, visibility backends agree, walls occlude, poses are free."""
+import dataclasses
 import math
 from pathlib import Path
 
@@ -9,6 +10,7 @@ import yaml
 from twin.cli import main
 from twin.pipeline3d import build_problem3d, look_at, run_placement3d
 from twin.placement.camera import Camera
+from twin.placement.cost import Sensor
 from twin.placement.visibility import DepthImageVisibility, EmbreeVisibility
 from twin.plant.diagram import build_twin
 from twin.scenario import load_scenario
@@ -84,6 +86,26 @@ def test_embree_and_rendered_depth_agree_on_99_percent_of_samples(path):
         total += int(in_view.sum())
     assert total > 1000
     assert agree / total >= 0.99
+
+
+@pytest.mark.parametrize("backend", ["embree", "render"])
+def test_culled_and_batched_densities_equal_the_full_product(backend):
+    """Issue 18: `densities` asks v only where d > 0 and batches the poses; eq. (2) must not change by one
+    bit against d(s, p) * v(s, p) over every sample, for either backend, one pose or many, mixed cameras."""
+    from twin.placement.camera import pixel_density
+    p = build_problem3d(load_scenario(ROOT / "scenarios" / "museum.yaml"), seed=0, backend=backend)
+    ev = p.evaluator
+    narrow = dataclasses.replace(p.types[0].camera, fov_deg=(40.0, 30.0))  # a second camera, every third pose
+    sensors = [Sensor(narrow if k % 3 == 0 else t.camera, t.X_WC(q))
+               for k, (t, q) in enumerate(random_free_poses(p, 10, np.random.default_rng(3)))]
+    full = np.array([np.where(ev.visibility(s.camera, s.X_WC), pixel_density(s.camera, s.X_WC, p.region.points_W,
+                                                                             p.region.normals_W), 0.0)
+                     for s in sensors])
+    assert (full > 0).any(axis=1).sum() >= 5  # most poses see part of the region: the test compares something
+    batched = ev.densities(sensors)
+    assert np.array_equal(batched, full)
+    assert np.array_equal(np.array([ev.density(s) for s in sensors]), full)
+    assert ev.densities([]).shape == (0, p.region.size)
 
 
 def wall_scene(tmp_path, wall_as: str = "box"):

@@ -81,9 +81,10 @@ class CandidateProgramme:
 def candidate_scores(evaluator, poses) -> sp.csr_matrix:
     """a_ki (K, m) of every candidate pose on the evaluator's region (eq. 2 with visibility, then eq. 7)."""
     from .cost import Sensor
-    required = evaluator.region.required
-    return sp.vstack([sp.csr_matrix(sample_scores(required, evaluator.density(Sensor(t.camera, t.X_WC(q)))))
-                      for t, q in poses]).tocsr()
+    required, chunk = evaluator.region.required, 64  # densities a chunk at a time: a few MB, not K x m
+    return sp.vstack([sp.csr_matrix(sample_scores(required, evaluator.densities(
+        [Sensor(t.camera, t.X_WC(q)) for t, q in poses[a:a + chunk]]))) for a in range(0, len(poses), chunk)]
+        + [sp.csr_matrix((0, evaluator.region.size))]).tocsr()
 
 
 def sample_scores(required: np.ndarray, density: np.ndarray) -> np.ndarray:

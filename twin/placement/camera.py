@@ -157,10 +157,17 @@ def pixel_density(camera: Camera, X_WC, points_W, normals_W, *, dtheta_half: flo
 def pixel_density_T(camera: Camera, X_WC: np.ndarray, p_WQ: np.ndarray, n_W: np.ndarray, *,
                     dtheta_half: float = DEFAULT_HALF_ANGLE, dphi_half: float = DEFAULT_HALF_ANGLE) -> np.ndarray:
     """`pixel_density` on component-major (3, N) points and normals and a 4x4 X_WC: the evaluators' hot path."""
-    R_WC, p_WC = X_WC[:3, :3], X_WC[:3, 3:4]
-    p_CQ = R_WC.T @ (p_WQ - p_WC)
-    n_C = R_WC.T @ n_W
-    density = np.zeros(p_WQ.shape[1])
+    return pixel_density_many(camera, X_WC[None], p_WQ, n_W, dtheta_half=dtheta_half, dphi_half=dphi_half)[0]
+
+
+def pixel_density_many(camera: Camera, X_WC: np.ndarray, p_WQ: np.ndarray, n_W: np.ndarray, *,
+                       dtheta_half: float = DEFAULT_HALF_ANGLE, dphi_half: float = DEFAULT_HALF_ANGLE) -> np.ndarray:
+    """Eq. (2)-(3) for K poses of one camera at once: X_WC (K, 4, 4), points and normals (3, N); (K, N).
+    Eq. (1) runs once over the K poses' samples in view, which spares numpy's per-call cost on small arrays."""
+    R_CW = X_WC[:, :3, :3].transpose(0, 2, 1)
+    p_CQ = (R_CW @ (p_WQ[None] - X_WC[:, :3, 3:4])).transpose(1, 0, 2)  # (3, K, N)
+    n_C = (R_CW @ n_W).transpose(1, 0, 2)
+    density = np.zeros(p_CQ.shape[1:])
     facing = p_CQ[0] * n_C[0] + p_CQ[1] * n_C[1] + p_CQ[2] * n_C[2] < 0
     ok = in_field_of_view(camera, p_CQ) & facing
     if not ok.any():

@@ -245,23 +245,23 @@ class CooperativeCMA:
             # break the success rule)
             sp.es.f = self.cache.score(sp.key, self.cache.densities[sp.key])
             candidates = sp.es.ask()  # line 5: variate h^i with N(0, σ²C)
-            densities, fitness = [], []
-            for j, u in enumerate(candidates):  # line 6: each candidate with 𝔋 \ h^i; a colliding pose is never taken
+            ok = []
+            for j, u in enumerate(candidates):  # a colliding pose is never taken
                 params = sp.type.from_unit(u)
-                ok = sp.type.feasible(params)
-                if ok and not self._apart_from_all(sp.type, params, skip=sp):
+                good = sp.type.feasible(params)
+                if good and not self._apart_from_all(sp.type, params, skip=sp):
                     params = self._pushed_apart(sp.type, params, skip=sp)
-                    ok = params is not None
-                    if ok:  # the repaired candidate replaces the sampled one
-                        candidates[j] = u = sp.type.to_unit(params)
-                if ok:
-                    d = self.evaluator.density(sp.sensor(u))
-                    densities.append(d)
-                    fitness.append(self.cache.score(sp.key, d))
-                    self.evaluations += 1
-                else:
-                    densities.append(None)
-                    fitness.append(math.inf)
+                    good = params is not None
+                    if good:  # the repaired candidate replaces the sampled one
+                        candidates[j] = sp.type.to_unit(params)
+                if good:
+                    ok.append(j)
+            # line 6: each candidate with 𝔋 \ h^i, the λ densities in one call
+            evaluated = self.evaluator.densities([sp.sensor(candidates[j]) for j in ok])
+            densities, fitness = [None] * len(candidates), [math.inf] * len(candidates)
+            for j, d in zip(ok, evaluated):
+                densities[j], fitness[j] = d, self.cache.score(sp.key, d)
+            self.evaluations += len(ok)
             if sp.es.tell(candidates, fitness):  # lines 7-13
                 self.cache.set(sp.key, densities[int(np.argmin(fitness))])
         self.iteration += 1  # line 14: 𝔋 <- best of every species (the cache holds them)

@@ -11,7 +11,7 @@ from typing import Protocol, Sequence
 
 import numpy as np
 
-from .camera import Camera, as_matrix, pixel_density_T
+from .camera import Camera, as_matrix, pixel_density_many
 
 
 # --- eq. (7), (8), (9), (11), (6) ---------------------------------------------------------------------------
@@ -135,8 +135,9 @@ def virtual_camera_required_density(camera: Camera, X_WV, points_W, normals_W) -
 class Visibility(Protocol):
     """v(s, p) of eq. (2) for every sample at once: (m,) bool for a camera at X_WC."""
 
-    def __call__(self, camera: Camera, X_WC: np.ndarray) -> np.ndarray:
-        """(m,) bool: which samples the camera at X_WC sees unobstructed."""
+    def __call__(self, camera: Camera, X_WC: np.ndarray, where: np.ndarray | None = None) -> np.ndarray:
+        """(m,) bool: which samples the camera at X_WC sees unobstructed; only those `where` (indices) if
+        given, (len(where),) bool."""
 
 
 @dataclass(frozen=True)
@@ -163,14 +164,32 @@ class NPDEEvaluator:
         self._n_W = np.ascontiguousarray(region.normals_W.T)
         self.density_evaluations = 0  # how many single-sensor densities were computed
 
-    # eq. (2): one sensor's density at every sample
     def density(self, sensor: Sensor) -> np.ndarray:
-        X_WC = as_matrix(sensor.X_WC)
-        self.density_evaluations += 1
-        d = pixel_density_T(sensor.camera, X_WC, self._p_WQ, self._n_W)
-        if self.visibility is not None:
-            d = np.where(self.visibility(sensor.camera, X_WC), d, 0.0)
-        return d
+        """Eq. (2): one sensor's density at every sample, (m,)."""
+        return self.densities([sensor])[0]
+
+    def densities(self, sensors: Sequence[Sensor]) -> np.ndarray:
+        """Eq. (2) for K sensors, (K, m). Eq. (1)-(3) run once per camera over all its poses, and v is asked
+        only where d > 0 (elsewhere it cannot change eq. (2)), for all K in one call when the backend can
+        (`seen_many`)."""
+        X = np.array([as_matrix(s.X_WC) for s in sensors]).reshape(len(sensors), 4, 4)
+        D = np.zeros((len(sensors), self.region.size))
+        for camera in {s.camera for s in sensors}:
+            k = [i for i, s in enumerate(sensors) if s.camera == camera]
+            D[k] = pixel_density_many(camera, X[k], self._p_WQ, self._n_W)
+        self.density_evaluations += len(sensors)
+        if self.visibility is None:
+            return D
+        rows, cols = np.nonzero(D)
+        where = np.split(cols, np.cumsum(np.bincount(rows, minlength=len(X)))[:-1])  # per sensor, its d > 0
+        seen_many = getattr(self.visibility, "seen_many", None)
+        if seen_many is not None:
+            seen = seen_many(X[:, :3, 3], where)
+        else:
+            seen = np.concatenate([self.visibility(s.camera, M, w) if len(w) else np.zeros(0, bool)
+                                   for s, M, w in zip(sensors, X, where)] + [np.zeros(0, bool)])
+        D[rows[~seen], cols[~seen]] = 0.0
+        return D
 
     def combined(self, densities: Sequence[np.ndarray]) -> np.ndarray:
         """f_c over a list of per-sensor densities."""

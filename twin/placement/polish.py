@@ -76,8 +76,8 @@ def polish_layout(evaluator: NPDEEvaluator, layout: list[PlacedSensor], *, apart
     joint = JointParams([s.sensor_type for s in layout])
     types, periodic = joint.types, joint.periodic
 
-    def densities(params) -> list[np.ndarray]:
-        return [evaluator.density(Sensor(t.camera, t.X_WC(q))) for t, q in zip(types, params)]
+    def densities(params) -> np.ndarray:
+        return evaluator.densities([Sensor(t.camera, t.X_WC(q)) for t, q in zip(types, params)])
 
     def meets_6(contributions) -> bool:
         return contribution_factor is None or satisfies_contribution_constraint(

@@ -40,7 +40,7 @@ def swapped_layout(evaluator: NPDEEvaluator, layout: list[PlacedSensor], fleet, 
     poses = [(s.sensor_type, np.asarray(s.params, float)) for s in layout if s.sensor_type.feasible(s.params)]
     start = list(range(len(poses)))
     poses += candidate_poses(types, evaluator.region, rng, per_type)
-    D = np.array([evaluator.density(Sensor(t.camera, t.X_WC(q))) for t, q in poses])
+    D = evaluator.densities([Sensor(t.camera, t.X_WC(q)) for t, q in poses])
     search = _LocalSearch(evaluator, poses, D, apart, contribution_factor)
     members, f = min([search.run(start), search.run([])], key=lambda r: (r[1], len(r[0])))
     if members == start and len(start) == len(layout):  # nothing beat the layout

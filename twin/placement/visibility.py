@@ -34,19 +34,36 @@ def cast_rays(scene, origins: np.ndarray, directions: np.ndarray):
 
 class EmbreeVisibility:
     """v(s, p) by occlusion rays from the camera centre to each sample point (lifted along its normal by
-    `offset`: on a voxel map, about one voxel, so the map's own staircase does not hide its samples)."""
+    `offset`: on a voxel map, about one voxel, so the map's own staircase does not hide its samples).
+
+    `where` limits the rays to the samples that can have a density (in the field of view and range, facing
+    the camera): elsewhere d(s, p) = 0 whatever v says, so eq. (2) is unchanged and the rays are spared.
+    """
 
     def __init__(self, V: np.ndarray, F: np.ndarray, points_W: np.ndarray, normals_W: np.ndarray, *,
                  offset: float = SURFACE_OFFSET):
         self.scene = ray_scene(V, F)
         self.targets = (points_W + offset * normals_W).astype(np.float32)
 
-    def __call__(self, camera: Camera, X_WC) -> np.ndarray:
-        p_WC = as_matrix(X_WC)[:3, 3].astype(np.float32)
-        origins = np.broadcast_to(p_WC, self.targets.shape)
-        d = self.targets - origins
-        occluded = self.scene.run(np.ascontiguousarray(origins), np.ascontiguousarray(d),
-                                  dists=np.full(len(d), 1.0, np.float32), query="OCCLUDED")
+    def __call__(self, camera: Camera, X_WC, where: np.ndarray | None = None) -> np.ndarray:
+        """(m,) bool, or (len(where),) bool for the samples `where` (indices)."""
+        targets = self.targets if where is None else self.targets[where]
+        return self.seen_from(as_matrix(X_WC)[:3, 3][None], targets, [len(targets)])
+
+    def seen_many(self, p_WC: np.ndarray, where: list[np.ndarray]) -> np.ndarray:
+        """Eq. (2)'s v for K cameras at once (one Embree call): camera k at p_WC[k] (K, 3) to the samples
+        where[k]; returns the concatenated bools, len(where[0]) + ... + len(where[K-1])."""
+        if not where:
+            return np.zeros(0, bool)
+        return self.seen_from(p_WC, self.targets[np.concatenate(where)], [len(w) for w in where])
+
+    def seen_from(self, p_WC: np.ndarray, targets: np.ndarray, counts: list[int]) -> np.ndarray:
+        """Occlusion rays from p_WC[k] to the next counts[k] targets; True where nothing is in between."""
+        origins = np.repeat(np.asarray(p_WC, np.float32), counts, axis=0)
+        if not len(origins):
+            return np.zeros(0, bool)
+        occluded = self.scene.run(origins, np.ascontiguousarray(targets - origins),
+                                  dists=np.ones(len(origins), np.float32), query="OCCLUDED")
         return np.asarray(occluded) == -1
 
 
@@ -60,7 +77,8 @@ class DepthImageVisibility:
         self.points_W = points_W + SURFACE_OFFSET * normals_W
         self.tolerance = tolerance
 
-    def __call__(self, camera: Camera, X_WC) -> np.ndarray:
+    def __call__(self, camera: Camera, X_WC, where: np.ndarray | None = None) -> np.ndarray:
+        """(m,) bool, or (len(where),) bool for the samples `where` (indices)."""
         M = as_matrix(X_WC)
         depth, fx, fy, cx, cy = self.render_depth(camera, M)
         p_C = (self.points_W - M[:3, 3]) @ M[:3, :3]
@@ -75,4 +93,4 @@ class DepthImageVisibility:
         # inf = nothing hit up to the far plane: nothing stands in front; 0 = an occluder nearer than the range
         free = ~np.isfinite(d)
         seen[inside] = free | ((d > 0) & (z[inside] <= d + self.tolerance + 0.01 * z[inside]))
-        return seen
+        return seen if where is None else seen[where]
