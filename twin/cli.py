@@ -200,8 +200,19 @@ def cmd_evaluate(args) -> int:
     return 0
 
 
+def _executor(args):
+    """--executor local (a process pool of --jobs) or ray (a local Ray of --jobs CPUs, or --address's cluster)."""
+    from .executor import LocalExecutor, RayExecutor
+    if args.executor == "local":
+        return LocalExecutor(args.jobs)
+    import importlib.util
+    if importlib.util.find_spec("ray") is None:
+        raise ConfigError("--executor", "ray", "Ray is not installed: `pip install 'twin[ray]'` (make setup installs "
+                                              "it), or use --executor local") from None
+    return RayExecutor(address=args.address, jobs=args.jobs)
+
+
 def cmd_experiment(args) -> int:
-    from .executor import LocalExecutor
     from .experiments import experiment_fig3, experiment_table1
     if args.which == "suite":
         return cmd_suite(args)
@@ -214,7 +225,7 @@ def cmd_experiment(args) -> int:
         from .typed_yaml import merge
         overrides = yaml.safe_dump(merge(yaml.safe_load(overrides) or {},
                                          {"optimiser": {"max_evaluations": args.budget}}))
-    executor = LocalExecutor(args.jobs)
+    executor = _executor(args)
     out = Path(args.out)
     if args.which in ("table2", "table3"):
         from .experiments import experiment_table3d
@@ -240,7 +251,6 @@ def cmd_experiment(args) -> int:
 
 def cmd_suite(args) -> int:
     """`twin experiment suite DIR --seeds N`: every 3D scenario of DIR, known map (twin/suite.py)."""
-    from .executor import LocalExecutor
     from .suite import experiment_suite, suite_scenarios
     folder = Path("scenarios" if args.scenario == "scenarios/polygon2d.yaml" else args.scenario)
     if not folder.is_dir():
@@ -254,7 +264,7 @@ def cmd_suite(args) -> int:
         args.scenario_text = yaml.safe_dump(merge(yaml.safe_load(args.scenario_text or "") or {},
                                                   {"optimiser": {"max_evaluations": args.budget}}))
     out = Path(args.out)
-    experiment_suite(folder, seeds=args.seeds, out=out, executor=LocalExecutor(args.jobs), quiet=args.quiet,
+    experiment_suite(folder, seeds=args.seeds, out=out, executor=_executor(args), quiet=args.quiet,
                      overrides=args.scenario_text or "", bound_candidates=args.bound_candidates)
     print((out / "suite.md").read_text())
     return 0
@@ -360,7 +370,13 @@ def make_parser() -> argparse.ArgumentParser:
                     help="table1: required densities in Mpx/m² (0.15,0.3,0.5)")
     sp.add_argument("--out", required=True, metavar="DIR", help="experiment folder (resumes if it exists)")
     sp.add_argument("--seed", type=seed_arg, default=0, help="seed of the first repeat; repeat r uses seed + r")
-    sp.add_argument("--jobs", type=_positive_int, default=1, help="parallel worker processes (1)")
+    sp.add_argument("--jobs", type=_positive_int, default=1,
+                    help="parallel worker processes (1); with --executor ray and no --address, the local Ray's CPUs")
+    sp.add_argument("--executor", choices=("local", "ray"), default="local",
+                    help="local: this machine's processes (default); ray: Ray tasks (pip extra 'ray')")
+    sp.add_argument("--address", default=None, metavar="ADDR",
+                    help="--executor ray: a running Ray cluster's address (auto, ray://HOST:10001); default: a "
+                         "local Ray started for the sweep")
     sp.add_argument("--budget", type=_positive_int, default=None,
                     help="cap every run at this many candidate evaluations (DGC: iterations)")
     sp.add_argument("--glob-repeats", type=int, default=None,

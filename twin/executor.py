@@ -1,11 +1,12 @@
 """Independent jobs behind one interface: the experiments hand `Job`s to an executor and get results back in
-completion order. `LocalExecutor` runs them in this process or in a process pool; a cluster engine (Ray) can
-implement the same `map_unordered`.
+completion order. `LocalExecutor` runs them in this process or in a process pool; `RayExecutor` as Ray tasks on
+a local Ray or a running cluster.
 """
 from __future__ import annotations
 
 import concurrent.futures as cf
 import multiprocessing
+from pathlib import Path
 from typing import Callable, Iterable, Iterator, Protocol, TypeVar
 
 J = TypeVar("J")
@@ -35,3 +36,49 @@ class LocalExecutor:
             futures = {pool.submit(fn, job): job for job in jobs}
             for fut in cf.as_completed(futures):
                 yield futures[fut], fut.result()
+
+
+# The repository (twin's code, models/ and scenarios/) as Ray ships it to every worker, without what is local.
+ROOT = Path(__file__).resolve().parents[1]
+NOT_SHIPPED = [".venv", ".git", "runs", "**/__pycache__", "*.bt", "*.egg-info", "docs/img"]
+
+
+def call(fn, job):
+    """fn(job) as one Ray task (Ray's decorator takes functions, not the partials a sweep hands it)."""
+    return fn(job)
+
+
+class RayExecutor:
+    """Jobs as Ray tasks of one CPU each. `address` None starts a local Ray with `jobs` CPUs (all of them if
+    None) and stops it after the sweep; an address ("auto", "ray://host:10001") joins a running cluster.
+
+    Nothing relies on a shared disk: Ray's runtime_env ships the repository (`working_dir`, without the venv,
+    git and run folders) to every worker, and `ships_files` tells `experiments.run_jobs` to pack each job's
+    scenario and model files into the job itself (`twin/shipping.py`)."""
+
+    ships_files = True
+
+    def __init__(self, address: str | None = None, jobs: int | None = None):
+        self.address = address
+        self.jobs = None if jobs is None else max(1, int(jobs))
+
+    def map_unordered(self, fn, jobs):
+        import ray
+        jobs = list(jobs)
+        if not jobs:
+            return
+        started = not ray.is_initialized()
+        if started:
+            ray.init(address=self.address, num_cpus=self.jobs if self.address is None else None,
+                     runtime_env={"working_dir": str(ROOT), "excludes": NOT_SHIPPED},
+                     include_dashboard=False, log_to_driver=False, configure_logging=False)
+        try:
+            task = ray.remote(num_cpus=1, max_retries=0)(call)
+            pending = {task.remote(fn, job): job for job in jobs}
+            while pending:
+                done, _ = ray.wait(list(pending), num_returns=1)
+                for ref in done:
+                    yield pending.pop(ref), ray.get(ref)
+        finally:
+            if started:
+                ray.shutdown()

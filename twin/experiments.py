@@ -11,8 +11,11 @@ factor a new run uses, on the record's layout), written back and marked `out_of_
 """
 from __future__ import annotations
 
+import dataclasses
+import functools
 import json
 import math
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -25,6 +28,7 @@ from .figures import convergence_panels_png, convergence_png, distributions_png,
 from .pipeline import build_problem, out_of_sample_npde, result_record, run_algorithm, write_json
 from .placement.result import PlacedSensor
 from .scenario import load_scenario
+from .shipping import pack_scenario, unpack
 from .typed_yaml import merge
 
 # Table I of the paper: density -> algorithm -> (NPDE mean, NPDE std, sensors mean, sensors std)
@@ -93,8 +97,14 @@ def run_jobs(jobs: list, out: Path, *, executor: Executor, quiet: bool, desc: st
             records[job.key] = json.loads(f.read_text())
         else:
             todo.append(job)
+    if getattr(executor, "ships_files", False):  # no shared disk: each job carries its scenario's files
+        packs: dict[str, dict] = {}
+        shipped = [Shipped(job, packs.setdefault(job.scenario, pack_scenario(job.scenario))) for job in todo]
+        finished = ((s.job, rec) for s, rec in executor.map_unordered(functools.partial(run_shipped, fn), shipped))
+    else:
+        finished = executor.map_unordered(fn, todo)
     with tqdm(total=len(jobs), initial=len(jobs) - len(todo), desc=desc, disable=quiet, unit="run") as bar:
-        for job, rec in executor.map_unordered(fn, todo):
+        for job, rec in finished:
             write_json(runs / f"{job.key}.json", rec)
             records[job.key] = rec
             bar.update(1)
@@ -287,6 +297,21 @@ def table1_markdown(table: dict) -> str:
 
 # Tables II and III of the paper: scenario name -> algorithm -> (mean, std) NPDE; "unknown" is CC on the
 # initially unknown environment (5 runs in the paper), the others the pre-loaded column
+@dataclass(frozen=True)
+class Shipped:
+    """A job with its scenario's files (`shipping.pack_scenario`), for a worker that does not share our disk."""
+
+    job: object
+    files: dict
+
+
+def run_shipped(fn, shipped: Shipped) -> dict:
+    """`fn(job)` on a worker: the scenario's files unpacked in a temporary folder, the job pointed at them."""
+    with tempfile.TemporaryDirectory(prefix="twin-job-") as folder:
+        scenario = unpack(shipped.files, folder)
+        return fn(dataclasses.replace(shipped.job, scenario=str(scenario)))
+
+
 PAPER_3D = {"building": {"cc": (0.206, 0.0246), "glob": (0.564, 0.0835), "unknown": (0.175, 0.0423)},
             "museum": {"cc": (0.0077, 0.0022), "glob": (0.169, 0.0897), "unknown": (0.0102, 0.0046)}}
 
