@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from twin.placement.camera import Camera
-from twin.placement.cost import (CachedNetwork, Combination, NPDEEvaluator, Region, Sensor, bounded_error,
+from twin.placement.cost import (CachedNetwork, Combination, NPDEEvaluator, Region, Sensor, bounded_error, merged_regions,
                                  combine_max, combine_pnorm, npde, relative_contribution,
                                  satisfies_contribution_constraint)
 from twin.placement.species import pose_downward
@@ -68,3 +68,20 @@ def test_a_sensor_that_sees_nothing_contributes_nothing():
 def test_required_density_below_zero_is_rejected():
     with pytest.raises(ValueError):
         Region(np.zeros((2, 3)), np.zeros((2, 3)), np.array([1.0, -1.0]))
+
+
+def test_several_viewers_weigh_by_their_weight_whatever_their_number_of_samples():
+    """Eq. (9) with viewer k's samples weighing weight_k / m_k: a network that covers viewer 0 (30 samples)
+    fully and viewer 1 (70 samples) not at all scores weight_1 / (weight_0 + weight_1)."""
+    def region(m, x):
+        p = np.column_stack([np.full(m, x), np.linspace(-0.2, 0.2, m), np.zeros(m)])
+        return Region(p, np.tile([0.0, 0.0, 1.0], (m, 1)), np.full(m, 1.0))
+    merged = merged_regions([region(30, 0.0), region(70, 50.0)], [3.0, 1.0])
+    assert merged.size == 100 and list(np.bincount(merged.viewer)) == [30, 70]
+    ev = NPDEEvaluator(merged)
+    cam = Camera(focal=1000.0, fov_deg=(60.0, 60.0))
+    over_0 = Sensor(cam, pose_downward(0.0, 0.0, 2.0, 0.0))  # sees viewer 0's samples, far above the required 1
+    d = ev.density(over_0)
+    assert (d[:30] > 1).all() and (d[30:] == 0).all()
+    assert ev.npde([over_0]) == pytest.approx(1.0 / 4.0)
+    assert merged_regions([merged], [5.0]) is merged  # one region: as it is

@@ -173,8 +173,8 @@ def test_out_of_sample_npde3d_draws_the_region_again_with_the_same_backend(museu
     assert out_of_sample_npde3d(museum, []).npde == 1.0
     in_sample = score_layout(museum.evaluator, layout)
     assert 0.1 < in_sample < 0.95 and fresh.npde != in_sample and abs(fresh.npde - in_sample) < 0.05
-    points = region_samples3d(museum.scenario, museum.scene, museum.V, museum.F, museum.virtual_camera,
-                              museum.X_WV, seed=0, stream=OUT_OF_SAMPLE, factor=5).points_W
+    points = region_samples3d(museum.scenario, museum.scene, museum.V, museum.F, museum.viewers,
+                              seed=0, stream=OUT_OF_SAMPLE, factor=5).points_W
     assert not {tuple(p) for p in points} & {tuple(p) for p in museum.region.points_W}
     rendered = out_of_sample_npde3d(dataclasses.replace(museum, backend="render"), layout)
     assert rendered.samples == fresh.samples and abs(rendered.npde - fresh.npde) < 0.02

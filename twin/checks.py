@@ -14,15 +14,16 @@ def report(problem, *, bound_candidates: int = 500, free_space=None) -> list[str
     and the free-space PNG when `free_space` names one."""
     from .free_space import floor_advice, scene_floor
     from .pipeline3d import fleet_bound
-    from .scenario import scenario_summary
+    from .scenario import scenario_summary, viewer_keys
     p, scenario = problem, problem.scenario
     lines = [f"ok: {scenario_summary(scenario)}; diagram built, {len(p.F)} triangles, {p.region.size} samples"]
-    rg = scenario.region
-    if rg.box is not None and not rg.all_surfaces:
-        seen = region_seen_fraction(p.scene, p.V, p.F, p.virtual_camera, p.X_WV, rg.box)
-        lines.append(f"region: the virtual camera sees {seen:.0%} of the surface inside region.box" +
-                     ("" if seen >= 0.99 else "; the samples lie on that part only (region.all_surfaces: true "
-                      "requires all of it)"))
+    for k, v in enumerate(p.viewers):
+        rg, (who, key) = v.region, viewer_keys(scenario, k)
+        if rg.box is not None and not rg.all_surfaces:
+            seen = region_seen_fraction(p.scene, p.V, p.F, v.camera, v.X_WV, rg.box)
+            lines.append(f"region: {'the virtual camera' if who == 'virtual_camera' else f'{v.name} ({who})'} sees {seen:.0%} of "
+                         f"the surface inside {key}.box" + ("" if seen >= 0.99 else
+                         f"; the samples lie on that part only ({key}.all_surfaces: true requires all of it)"))
     floor = scene_floor(p.scene, p.V, p.F)
     if any(t.kind == "ground" for t in p.types):
         lines.append("floor: none found (no large horizontal surface with room above it): ground robots stand on "
@@ -77,7 +78,8 @@ def draw_free_space(problem, path) -> None:
         starts = np.array([start_params(t.spec, j)[:2] for j in range(len(t.spec.starts))]).reshape(-1, 2)
         ax.plot(*starts.T, "o", color="tab:blue", label="starts")
         ax.plot(*problem.region.points_W[:, :2].T, ".", ms=1, color="tab:red", label="region")
-        ax.plot(*problem.X_WV[:2, 3], "*", ms=12, color="tab:orange", label="virtual camera")
+        for k, v in enumerate(problem.viewers):
+            ax.plot(*v.X_WV[:2, 3], "*", ms=12, color="tab:orange", label="virtual camera" if k == 0 else None)
         where = "on the floor" if z is None else f"at z = {z:.2f} m"
         ax.set_title(f"{t.name}: free space {where}")
         ax.set_aspect("equal")

@@ -1,4 +1,4 @@
-"""3D run pictures: the virtual camera's view with Fig. 6's sample colours, and each robot's RGB view (Fig. 9)."""
+"""3D run pictures: each virtual camera's view with Fig. 6's sample colours, and each robot's RGB view (Fig. 9)."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -42,32 +42,40 @@ def _posed_context(problem, poses: dict):
 
 
 def coverage_png(path: Path, problem, sensors, *, poses: dict | None = None) -> None:
-    """The virtual camera's rendered view, every sample drawn at its pixel: green = required density reached,
-    yellow = seen at a lower density, red = not seen (Fig. 6)."""
+    """Each virtual camera's rendered view (one panel per viewer), its samples drawn at their pixels: green =
+    required density reached, yellow = seen at a lower density, red = not seen (Fig. 6)."""
     twin = problem.twin
     ctx = _posed_context(problem, poses or {})
     query = twin.scene_graph.get_query_output_port().Eval(twin.scene_graph.GetMyContextFromRoot(ctx))
-    color_cam, _ = render_cameras(problem.virtual_camera, max_width=800)
-    X = RigidTransform(RotationMatrix(problem.X_WV[:3, :3]), problem.X_WV[:3, 3])
-    image = np.asarray(query.RenderColorImage(color_cam, twin.scene_graph.world_frame_id(), X).data)[:, :, :3]
     ev = problem.evaluator
     densities = [ev.density(s.as_sensor()) for s in sensors]
     combined = ev.combined(densities) if densities else np.zeros(ev.region.size)
     cls = coverage_classes(ev.region.required, combined)
-    intr = color_cam.core().intrinsics()
-    p_V = (ev.region.points_W - problem.X_WV[:3, 3]) @ problem.X_WV[:3, :3]
-    u = intr.focal_x() * p_V[:, 0] / p_V[:, 2] + intr.center_x()
-    v = intr.focal_y() * p_V[:, 1] / p_V[:, 2] + intr.center_y()
-    fig, ax = plt.subplots(figsize=(8, 8 * image.shape[0] / image.shape[1]))
-    ax.imshow(image)
-    for k, colour, label in ((0, RED, "not seen"), (1, YELLOW, "lower density"), (2, GREEN, "required density")):
-        sel = cls == k
-        ax.scatter(u[sel], v[sel], s=4, c=colour, linewidths=0, label=f"{label} ({sel.mean():.0%})")
-    ax.set_xlim(0, image.shape[1])
-    ax.set_ylim(image.shape[0], 0)
-    ax.axis("off")
-    ax.legend(loc="lower right", fontsize=7)
-    ax.set_title(f"{problem.scenario.name}: NPDE {ev.npde_of_densities(densities):.4f}, {len(sensors)} robots",
+    viewers = problem.viewers
+    color_cams = [render_cameras(v.camera, max_width=800 if len(viewers) == 1 else 560)[0] for v in viewers]
+    images = [np.asarray(query.RenderColorImage(cam, twin.scene_graph.world_frame_id(),
+                                                RigidTransform(RotationMatrix(v.X_WV[:3, :3]), v.X_WV[:3, 3])
+                                                ).data)[:, :, :3] for cam, v in zip(color_cams, viewers)]
+    h, w = images[0].shape[:2]
+    fig, axes = plt.subplots(1, len(viewers), figsize=(8 * len(viewers) ** 0.5, 8 * h / w / len(viewers) ** 0.5 + 0.4),
+                             squeeze=False)
+    for k, (ax, v, cam, image) in enumerate(zip(axes[0], viewers, color_cams, images)):
+        mine = np.ones(ev.region.size, bool) if ev.region.viewer is None else ev.region.viewer == k
+        intr = cam.core().intrinsics()
+        p_V = (ev.region.points_W[mine] - v.X_WV[:3, 3]) @ v.X_WV[:3, :3]
+        u = intr.focal_x() * p_V[:, 0] / p_V[:, 2] + intr.center_x()
+        vv = intr.focal_y() * p_V[:, 1] / p_V[:, 2] + intr.center_y()
+        ax.imshow(image)
+        for c, colour, label in ((0, RED, "not seen"), (1, YELLOW, "lower density"), (2, GREEN, "required density")):
+            sel = cls[mine] == c
+            ax.scatter(u[sel], vv[sel], s=4, c=colour, linewidths=0, label=f"{label} ({sel.mean():.0%})")
+        ax.set_xlim(0, image.shape[1])
+        ax.set_ylim(image.shape[0], 0)
+        ax.axis("off")
+        ax.legend(loc="lower right", fontsize=7)
+        if len(viewers) > 1:
+            ax.set_title(v.name, fontsize=9)
+    fig.suptitle(f"{problem.scenario.name}: NPDE {ev.npde_of_densities(densities):.4f}, {len(sensors)} robots",
                  fontsize=9)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)

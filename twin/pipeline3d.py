@@ -18,7 +18,7 @@ from .pipeline import (IN_SAMPLE, OUT_OF_SAMPLE, OUT_OF_SAMPLE_FACTOR, VALIDATIO
                        layout_entries, npde_on, params_from_entry, refined, stop_criteria, write_json)
 from .placement.camera import Camera, as_matrix
 from .placement.cc import CooperativeCMA
-from .placement.cost import NPDEEvaluator, Region, satisfies_contribution_constraint
+from .placement.cost import NPDEEvaluator, Region, merged_regions, satisfies_contribution_constraint
 from .placement.glob import run_glob
 from .placement.region3d import RegionError, region3d
 from .placement.result import PlacedSensor, PlacementResult, score_layout
@@ -29,7 +29,7 @@ from .plant.clearance import ClearanceChecker
 from .free_space import resolve_auto, start_params, start_problems
 from .plant.diagram import Twin, build_twin, render_cameras
 from .plant.geometry import environment_triangles
-from .scenario import Scenario3d, camera_from_spec
+from .scenario import Scenario3d, camera_from_spec, viewer_keys
 from .typed_yaml import ConfigError, raise_problems
 
 BACKENDS = ("embree", "render")
@@ -56,6 +56,22 @@ def virtual_camera_pose(spec) -> np.ndarray:
     return RigidTransform(RollPitchYaw(np.radians(spec.pose.rpy_deg)), spec.pose.xyz).GetAsMatrix4()
 
 
+@dataclass(frozen=True)
+class Viewer:
+    """A virtual camera s_v: its camera, pose X_WV (4x4), region spec and weight (a ViewerSpec, built)."""
+
+    name: str
+    camera: Camera
+    X_WV: np.ndarray
+    region: object  # Region3dSpec
+    weight: float
+
+
+def viewers_of(scenario: Scenario3d) -> list[Viewer]:
+    return [Viewer(v.name, camera_from_spec(v.camera), virtual_camera_pose(v), v.region, v.weight)
+            for v in scenario.viewers]
+
+
 @dataclass
 class Problem3D:
     scenario: Scenario3d
@@ -63,14 +79,22 @@ class Problem3D:
     checker: ClearanceChecker
     V: np.ndarray
     F: np.ndarray
-    virtual_camera: Camera
-    X_WV: np.ndarray
+    viewers: list[Viewer]
     region: Region
     evaluator: NPDEEvaluator
     types: list[RobotCamera]
     backend: str
     scene: object  # the Embree scene of V, F (ray_scene)
     seed: int  # of the region's samples (IN_SAMPLE stream)
+
+    @property
+    def virtual_camera(self) -> Camera:
+        """The first viewer's camera: what needs one (the explorer's goal, `auto` starts, the pages) takes it."""
+        return self.viewers[0].camera
+
+    @property
+    def X_WV(self) -> np.ndarray:
+        return self.viewers[0].X_WV
 
 
 class DrakeDepthRenderer:
@@ -108,10 +132,9 @@ def build_problem3d(scenario: Scenario3d, *, seed: int, backend: str = "embree",
     """The twin, the true geometry's triangles, the region's samples (drawn once, from `seed`) and the types."""
     file = file or scenario.source_path
     twin, checker, V, F, scene = scene_geometry(scenario, file=file, meshcat=meshcat)
-    vcam = camera_from_spec(scenario.virtual_camera.camera)
-    X_WV = virtual_camera_pose(scenario.virtual_camera)
-    raise_problems(resolve_auto(scenario, checker.free, V, X_WV, file=file))  # `auto` bounds and starts
-    region = region_samples3d(scenario, scene, V, F, vcam, X_WV, seed=seed, stream=IN_SAMPLE, file=file)
+    viewers = viewers_of(scenario)
+    raise_problems(resolve_auto(scenario, checker.free, V, viewers[0].X_WV, file=file))  # `auto` bounds and starts
+    region = region_samples3d(scenario, scene, V, F, viewers, seed=seed, stream=IN_SAMPLE, file=file)
     evaluator = evaluator3d(scenario, region, backend, twin, checker, V, F)
     lo, hi = V.min(axis=0), V.max(axis=0)
     types = []
@@ -127,19 +150,25 @@ def build_problem3d(scenario: Scenario3d, *, seed: int, backend: str = "embree",
         t.spec = spec
         types.append(t)
     raise_problems(start_problems(scenario, checker, scene, V, F, file=file))  # every bad start, with the way out
-    return Problem3D(scenario, twin, checker, V, F, vcam, X_WV, region, evaluator, types, backend, scene, seed)
+    return Problem3D(scenario, twin, checker, V, F, viewers, region, evaluator, types, backend, scene, seed)
 
 
-def region_samples3d(scenario: Scenario3d, scene, V, F, vcam: Camera, X_WV, *, seed: int, stream: int,
+def region_samples3d(scenario: Scenario3d, scene, V, F, viewers: list[Viewer], *, seed: int, stream: int,
                      factor: int = 1, file=None) -> Region:
-    """factor x `region.samples` samples of the 3D region (`region3d`), from the seed's `stream`."""
-    rg = scenario.region
-    try:
-        return region3d(scene, V, F, vcam, X_WV, m=factor * rg.samples, rng=np.random.default_rng([seed, stream]),
-                        density=rg.density, box=rg.box, all_surfaces=rg.all_surfaces)
-    except RegionError as e:
-        raise ConfigError(file or scenario.source_path, "region.box" if rg.box is not None else "virtual_camera",
-                          str(e)) from None
+    """factor x `region.samples` samples of each viewer's 3D region (`region3d`), from the seed's `stream`
+    (viewer k > 0: its own sub-stream), weighted as eq. (9) with several viewers wants (`merged_regions`)."""
+    parts = []
+    for k, v in enumerate(viewers):
+        rg = v.region
+        try:
+            parts.append(region3d(scene, V, F, v.camera, v.X_WV, m=factor * rg.samples,
+                                  rng=np.random.default_rng([seed, stream] if k == 0 else [seed, stream, k]),
+                                  density=rg.density, box=rg.box, all_surfaces=rg.all_surfaces))
+        except RegionError as e:
+            cam_key, region_key = viewer_keys(scenario, k)
+            raise ConfigError(file or scenario.source_path, f"{region_key}.box" if rg.box is not None else cam_key,
+                              str(e)) from None
+    return merged_regions(parts, [v.weight for v in viewers])
 
 
 def evaluator3d(scenario: Scenario3d, region: Region, backend: str, twin: Twin, checker: ClearanceChecker, V,
@@ -157,8 +186,8 @@ def evaluator3d(scenario: Scenario3d, region: Region, backend: str, twin: Twin, 
 def resampled_evaluator3d(problem: Problem3D, *, seed: int, stream: int, factor: int = 1) -> NPDEEvaluator:
     """Eq. (9) on the region drawn again (`factor` x as many samples, from the seed's `stream`), with the problem's
     visibility backend built on those samples and its f_c, on the problem's own geometry (nothing rebuilt)."""
-    region = region_samples3d(problem.scenario, problem.scene, problem.V, problem.F, problem.virtual_camera,
-                              problem.X_WV, seed=seed, stream=stream, factor=factor)
+    region = region_samples3d(problem.scenario, problem.scene, problem.V, problem.F, problem.viewers, seed=seed,
+                              stream=stream, factor=factor)
     return evaluator3d(problem.scenario, region, problem.backend, problem.twin, problem.checker, problem.V, problem.F)
 
 

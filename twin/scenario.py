@@ -99,6 +99,22 @@ class Scenario:
     optimiser: OptimiserSpec = field(default_factory=OptimiserSpec)
 
 
+def the_viewers(s: Scenario3d) -> None:
+    """Fill `viewers` (one viewer: virtual_camera and region) and point virtual_camera and region at the first,
+    so that whatever needs one camera (the explorer's goal, `auto` starts, the pages) takes the first viewer's."""
+    if not s.viewers:
+        s.viewers = [ViewerSpec("viewer", s.virtual_camera.camera, s.virtual_camera.pose, s.region, 1.0)]
+    for k, v in enumerate(s.viewers):
+        v.name = v.name or f"viewer{k}"
+    s.virtual_camera = VirtualCameraSpec(s.viewers[0].camera, s.viewers[0].pose)
+    s.region = s.viewers[0].region
+
+
+def viewer_keys(s: Scenario3d, k: int) -> tuple[str, str]:
+    """The file's keys of viewer k's camera and region: virtual_camera and region for a single viewer."""
+    return (f"viewers[{k}]", f"viewers[{k}].region") if s.viewers_given else ("virtual_camera", "region")
+
+
 def load_scenario(path, *, override_text: str | None = None) -> "Scenario | Scenario3d":
     """Read, type and validate a scenario; `override_text` is YAML merged on top (`--scenario-text`).
 
@@ -122,9 +138,13 @@ def load_scenario(path, *, override_text: str | None = None) -> "Scenario | Scen
         return loaded
 
     if "environment" in data:
-        scenario3d = finite(load_typed(Scenario3d, {k: v for k, v in data.items() if k != "source_path"},
+        scenario3d = finite(load_typed(Scenario3d, {k: v for k, v in data.items()
+                                                    if k not in ("source_path", "viewers_given")},
                                        file=path, problems=problems))
         scenario3d.source_path = str(Path(path).resolve())
+        scenario3d.viewers_given = bool(scenario3d.viewers)
+        if scenario3d.viewers and ({"virtual_camera", "region"} & set(data)):
+            problems.append(ConfigError(path, "viewers", "give either viewers or virtual_camera and region, not both"))
         validate3d(scenario3d, file=path, earlier=problems)
         return scenario3d
     scenario = finite(load_typed(Scenario, data, file=path, problems=problems))
@@ -189,6 +209,9 @@ def optimiser_checks(o: OptimiserSpec, need) -> None:
 def scenario_summary(s) -> str:
     if isinstance(s, Scenario3d):
         fleet = ", ".join(f"{r.count} {r.type}" for r in s.fleet)
+        if len(s.viewers) > 1:
+            return (f"{s.name}: {len(s.environment.models)} models, {len(s.environment.boxes)} boxes, fleet {fleet}, "
+                    f"{len(s.viewers)} viewers, {sum(v.region.samples for v in s.viewers)} samples")
         req = "the virtual camera's density" if s.region.density is None else f"{s.region.density / 1e6:g} Mpx/m²"
         return (f"{s.name}: {len(s.environment.models)} models, {len(s.environment.boxes)} boxes, fleet {fleet}, "
                 f"{req}, {s.region.samples} samples")
@@ -276,6 +299,19 @@ class Region3dSpec:
 
 
 @dataclass
+class ViewerSpec:
+    """One of several virtual cameras (`viewers`), each with its own region and required density. One fleet
+    serves all of them through eq. (9)'s weighted samples: viewer k's samples weigh weight_k / m_k, so its share
+    of the NPDE is weight_k / sum(weights) whatever its number of samples."""
+
+    name: str = ""  # default: viewer<k>
+    camera: CameraSpec = field(default_factory=lambda: CameraSpec(1000.0, [1.0, 1.0], [35.0, 30.0]))
+    pose: Pose = field(default_factory=Pose)
+    region: Region3dSpec = field(default_factory=Region3dSpec)
+    weight: float = 1.0
+
+
+@dataclass
 class MissionSpec:
     """The closed loop of Sec. VI-B (`twin run --map unknown`): mapping, optimising, moving."""
 
@@ -308,6 +344,10 @@ class Scenario3d:
     fleet: list[RobotSpec] = field(default_factory=list)
     virtual_camera: VirtualCameraSpec = field(default_factory=VirtualCameraSpec)
     region: Region3dSpec = field(default_factory=Region3dSpec)
+    # several virtual cameras instead of virtual_camera + region; the loader always fills it (one viewer: those
+    # two), and then points virtual_camera and region at the first viewer's
+    viewers: list[ViewerSpec] = field(default_factory=list)
+    viewers_given: bool = False  # set by the loader: the file has `viewers` (problems name viewers[k]...)
     # the paper's 3D values (Sec. VI-B: patience 100, stop below 1 %); new species aimed at the worst-covered
     # samples (beyond the paper: a random pose in a large scene rarely sees the region at all)
     optimiser: OptimiserSpec = field(default_factory=lambda: OptimiserSpec(patience=100, target_npde=0.01,
@@ -323,6 +363,7 @@ def validate3d(s: Scenario3d, *, file, earlier=()) -> None:
     """The checks types cannot express, for a 3D scenario (files are checked when the diagram is built); raises
     every problem found, with the loader's (`earlier`), as `validate` does."""
     need = Checks(file, earlier)
+    the_viewers(s)
 
     need(s.seed >= 0, "seed", f"must be >= 0, got {s.seed}")
 
@@ -378,19 +419,22 @@ def validate3d(s: Scenario3d, *, file, earlier=()) -> None:
                             f"needs one start per robot ({r.count})"):  # a start's length depends on the type
             for j, st in enumerate(r.starts):
                 need(len(st) == dims, f"{key}.starts[{j}]", f"a {r.type} start is {dims} numbers")
-    camera_ok(s.virtual_camera.camera, "virtual_camera.camera")
-    p = s.virtual_camera.pose
-    need(len(p.xyz) == 3, "virtual_camera.pose.xyz", "needs 3 values")
-    need((p.look_at is None) != (p.rpy_deg is None), "virtual_camera.pose", "give exactly one of look_at, rpy_deg")
-    if p.look_at is not None:
-        need(len(p.look_at) == 3 and any(a != b for a, b in zip(p.look_at, p.xyz)), "virtual_camera.pose.look_at",
-             "needs 3 values, away from xyz")
-    rg = s.region
-    need(rg.density is None or rg.density >= 0, "region.density", f"must be >= 0 px/m², got {rg.density}")
-    need(rg.samples > 0, "region.samples", "must be > 0")
-    need(rg.box is None or (len(rg.box) == 6 and all(rg.box[k] < rg.box[k + 3] for k in range(3))), "region.box",
-         "must be [xmin, ymin, zmin, xmax, ymax, zmax] with min < max")
-    need(not rg.all_surfaces or rg.box is not None, "region.all_surfaces", "needs region.box")
+    for k, v in enumerate(s.viewers):
+        cam_key, region_key = viewer_keys(s, k)
+        camera_ok(v.camera, f"{cam_key}.camera")
+        p = v.pose
+        need(len(p.xyz) == 3, f"{cam_key}.pose.xyz", "needs 3 values")
+        need((p.look_at is None) != (p.rpy_deg is None), f"{cam_key}.pose", "give exactly one of look_at, rpy_deg")
+        if p.look_at is not None:
+            need(len(p.look_at) == 3 and any(a != b for a, b in zip(p.look_at, p.xyz)), f"{cam_key}.pose.look_at",
+                 "needs 3 values, away from xyz")
+        rg = v.region
+        need(rg.density is None or rg.density >= 0, f"{region_key}.density", f"must be >= 0 px/m², got {rg.density}")
+        need(rg.samples > 0, f"{region_key}.samples", "must be > 0")
+        need(rg.box is None or (len(rg.box) == 6 and all(rg.box[k] < rg.box[k + 3] for k in range(3))),
+             f"{region_key}.box", "must be [xmin, ymin, zmin, xmax, ymax, zmax] with min < max")
+        need(not rg.all_surfaces or rg.box is not None, f"{region_key}.all_surfaces", f"needs {region_key}.box")
+        need(v.weight > 0, f"viewers[{k}].weight", f"must be > 0, got {v.weight}")
     o = s.optimiser
     need(o.algorithm in ("cc", "glob"), "optimiser.algorithm", f"3D supports cc and glob, got {o.algorithm!r}")
     optimiser_checks(o, need)

@@ -1,12 +1,13 @@
 """The closed loop's first step (Sec. VI-B): every robot looks around where it starts, then one goes to the
-virtual camera's position s_v and maps what it sees, walking on along s_v's axis while the region is unmapped."""
+virtual camera's position s_v and maps what it sees, walking on along s_v's axis while the region is unmapped;
+with several viewers, to each in turn."""
 from __future__ import annotations
 
 import math
 
 import numpy as np
 
-from .placement_round import MissionError
+from .placement_round import MissionError, map_region
 
 AXIS_STEPS_M = (0.0, 2.5, 5.0, 7.5, 10.0)  # how far along s_v's axis the explorer stands, in turn
 BACK_OFF_M = 3.0  # how far behind each point it may stand instead, when the point is not free
@@ -28,24 +29,31 @@ class Exploration:
         for _ in range(8):  # a full turn in eighths: the Kinect's 62° sees all around with overlap
             self.turn({r.name: math.pi / 4 for r in robots if r.alive})
             self.sense()
-        p_WV, z_V = self.problem.X_WV[:3, 3], self.problem.X_WV[:3, 2]
+        for viewer in self.problem.viewers:  # each virtual camera in turn
+            if not self.explore(viewer):
+                return
+
+    def explore(self, viewer) -> bool:
+        """Map what `viewer` sees: the nearest robot (a drone first) goes to its position, glances about, and
+        walks on along its axis while the map shows nothing of its region. False when no one can go on."""
+        p_WV, z_V = viewer.X_WV[:3, 3], viewer.X_WV[:3, 2]
         yaw = math.atan2(z_V[1], z_V[0]) % (2 * math.pi)
-        alive = [r for r in robots if r.alive]
+        alive = [r for r in self.world.robots if r.alive]
         if not alive:
-            return
+            return False
         explorer = min(alive, key=lambda r: (r.kind != "aerial", np.linalg.norm(r.q[:2] - p_WV[:2])))
         t = self.type_of(explorer)
         # At s_v first (or as near as the robot fits, behind it along its axis). A virtual camera may stand
         # farther from its subject than a Kinect reaches (the car door: 9 m against 5 m): while the map shows
         # nothing in its view, the explorer walks on along the virtual camera's axis.
         for k, ahead in enumerate(AXIS_STEPS_M):
-            if k and self.region_mapped():
+            if k and self.region_mapped(viewer):
                 break
             goal = self.goal(t, p_WV, z_V, yaw, ahead)
             self.events.append({"t": round(self.world.t, 2), "event": "explore", "robot": explorer.name,
                                 "goal": None if goal is None else [round(float(v), 3) for v in goal]})
             if goal is not None:
-                where = "the virtual camera's position" if ahead == 0 else f"{ahead:.1f} m along its axis"
+                where = f"{viewer.name}'s position" if ahead == 0 else f"{ahead:.1f} m along {viewer.name}'s axis"
                 self.log(f"  t={self.world.t:.1f} s: {explorer.name} goes to {where}")
                 if self.motion.move({explorer.name: goal}):
                     self.log(f"  {explorer.name} could not reach it; mapping from where it stopped")
@@ -53,12 +61,13 @@ class Exploration:
                 self.turn({explorer.name: pan} if explorer.alive else {})
                 self.capture([explorer])
             if not explorer.alive or self.motion.out_of_time:
-                break
+                return False
+        return True
 
-    def region_mapped(self) -> bool:
-        """Does the map hold the region yet (enough of it for a placement round)?"""
+    def region_mapped(self, viewer) -> bool:
+        """Does the map hold the viewer's region yet (enough of it for a placement round)?"""
         try:
-            self.placement.map_problem()
+            map_region(self.placement.map, self.problem, np.random.default_rng(0), [viewer])
             return True
         except MissionError:
             return False

@@ -294,5 +294,5 @@ class Mission:
             # CC's own structural events, [iteration, add | remove | trial | best, sensors, NPDE]
             "cc_events": [[int(i), what, int(n), float(f)] for i, what, n, f in self.placement.cc.events] if self.placement.cc else [],
             "scenario": self.scenario.name, "visibility": "embree (map)",
-            "samples": self.scenario.region.samples,
+            "samples": sum(v.region.samples for v in self.scenario.viewers),
         }

@@ -21,7 +21,7 @@ from ..pipeline import VALIDATION, cc_config, combination_of, refined
 from ..pipeline3d import Problem3D
 from ..placement.camera import pixel_density
 from ..placement.cc import CooperativeCMA, StopCriteria
-from ..placement.cost import NPDEEvaluator, Region, uniform_required_density
+from ..placement.cost import NPDEEvaluator, Region, merged_regions, uniform_required_density
 from ..placement.region3d import RegionError, in_box, sample_seen_surface, sample_surfaces_in_box
 from ..placement.result import PlacedSensor, score_layout
 from ..placement.species import RobotCamera
@@ -44,17 +44,27 @@ class MapProblem:
     validation: NPDEEvaluator | None = None  # the map's region drawn again: CC checks the target on it
 
 
-def map_region(occ_map: OccupancyMap, problem: Problem3D, rng: np.random.Generator
+def map_region(occ_map: OccupancyMap, problem: Problem3D, rng: np.random.Generator, viewers=None
                ) -> tuple[Region, tuple, np.ndarray]:
-    """Eq. (9) on the map: rays through the virtual camera's pixels hit the map's surface (voxel faces); hits
-    beside their voxel's end points are dropped, the others move onto the surface the end points show and
-    take its normal (`OccupancyMap.surface_samples`); the required density as in the known-map case. Returns
-    the region, the map's (V, F) and the face points the samples came from (where occlusion rays start)."""
+    """Eq. (9) on the map, for each of `viewers` (default: the problem's), merged as on the known map
+    (`merged_regions`). Returns the region, the map's (V, F) and the face points the samples came from (where
+    occlusion rays start)."""
     V, F = occ_map.surface_triangles()
     if not len(F):
         raise MissionError("the map holds no surface yet")
-    rg = problem.scenario.region
     scene = ray_scene(V, F)
+    parts = [viewer_map_samples(occ_map, problem, scene, V, F, v, rng) for v in viewers or problem.viewers]
+    region = merged_regions([r for r, _ in parts], [v.weight for v in viewers or problem.viewers])
+    return region, (V, F), np.vstack([f for _, f in parts])
+
+
+def viewer_map_samples(occ_map: OccupancyMap, problem: Problem3D, scene, V, F, viewer, rng
+                       ) -> tuple[Region, np.ndarray]:
+    """One viewer's region on the map and its face points: rays through the virtual camera's pixels hit the
+    map's surface (voxel faces); hits beside their voxel's end points are dropped, the others move onto the
+    surface the end points show and take its normal (`OccupancyMap.surface_samples`); the required density as
+    in the known-map case, times the mission's map_density_margin."""
+    rg = viewer.region
     box = rg.box
     if box is not None:  # the voxel faces lie up to a voxel off the true surface: draw from a grown box
         r = occ_map.resolution
@@ -65,15 +75,14 @@ def map_region(occ_map: OccupancyMap, problem: Problem3D, rng: np.random.Generat
             if rg.all_surfaces:
                 f, n_face = sample_surfaces_in_box(V, F, box, rg.samples, rng)
             else:
-                f, n_face = sample_seen_surface(scene, problem.virtual_camera, problem.X_WV, rg.samples, rng,
-                                                box=box)
+                f, n_face = sample_seen_surface(scene, viewer.camera, viewer.X_WV, rg.samples, rng, box=box)
         except RegionError as e:
             raise MissionError(f"on the map, {e}") from None
         # A face point beside its voxel's end points is no surface: the voxel is one a surface only grazes (a
         # column's edge); on the true scene that pixel's ray passes the edge. The others lie on the surface the
         # end points show (inside their voxels); occlusion rays still start at the voxel faces, which are the
         # occluders' own geometry.
-        p, n, keep = occ_map.surface_samples(f, n_face, problem.X_WV[:3, 3])
+        p, n, keep = occ_map.surface_samples(f, n_face, viewer.X_WV[:3, 3])
         f, p, n = f[keep], p[keep], n[keep]
         if rg.box is not None:  # on the estimated surface, the user's box holds again (to a quarter voxel)
             tol = 0.25 * occ_map.resolution
@@ -88,9 +97,9 @@ def map_region(occ_map: OccupancyMap, problem: Problem3D, rng: np.random.Generat
     if rg.density is not None:
         required = uniform_required_density(len(points), rg.density)
     else:
-        required = pixel_density(problem.virtual_camera, problem.X_WV, points, normals)
+        required = pixel_density(viewer.camera, viewer.X_WV, points, normals)
     required = required * problem.scenario.mission.map_density_margin
-    return Region(points, normals, required), (V, F), faces
+    return Region(points, normals, required), faces
 
 
 def useful_poses(evaluator, sensors: list[PlacedSensor], contribution_factor: float

@@ -106,6 +106,7 @@ class Region:
     required: np.ndarray
     weights: np.ndarray | None = None
     area: float = float("nan")
+    viewer: np.ndarray | None = None  # (m,) int: the viewer each sample is for (several viewers), else None
 
     def __post_init__(self):
         m = len(self.points_W)
@@ -117,6 +118,20 @@ class Region:
     @property
     def size(self) -> int:
         return len(self.points_W)
+
+
+def merged_regions(regions: Sequence[Region], weights: Sequence[float]) -> Region:
+    """Eq. (9) for several viewers: their samples side by side, viewer k's weighing weights[k] / m_k (its own
+    sample weights, if any, scaled to that total), so that each viewer's share of the NPDE is its weight
+    whatever its number of samples. One region comes back as it is."""
+    if len(regions) == 1:
+        return regions[0]
+    w = [wk * (r.weights / r.weights.sum() if r.weights is not None else np.full(r.size, 1.0 / r.size))
+         for r, wk in zip(regions, weights)]
+    return Region(np.vstack([r.points_W for r in regions]), np.vstack([r.normals_W for r in regions]),
+                  np.concatenate([r.required for r in regions]), np.concatenate(w),
+                  area=float(sum(r.area for r in regions)),
+                  viewer=np.concatenate([np.full(r.size, k) for k, r in enumerate(regions)]))
 
 
 def uniform_required_density(m: int, density: float) -> np.ndarray:

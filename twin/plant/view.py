@@ -41,8 +41,10 @@ class TwinView:
     def __init__(self, problem, meshcat: Meshcat):
         self.problem, self.meshcat = problem, meshcat
         self.context = problem.twin.diagram.CreateDefaultContext()
-        start, end = frustum_segments(problem.virtual_camera, problem.X_WV, 1.0)
-        meshcat.SetLineSegments("/twin/virtual_camera", start, end, 2.0, Rgba(0.6, 0.1, 0.9, 1.0))
+        for v in problem.viewers:  # each virtual camera's pyramid, named after it
+            start, end = frustum_segments(v.camera, v.X_WV, 1.0)
+            path = "/twin/virtual_camera" + ("" if len(problem.viewers) == 1 else f"/{v.name}")
+            meshcat.SetLineSegments(path, start, end, 2.0, Rgba(0.6, 0.1, 0.9, 1.0))
 
     def update(self, poses: dict, sensors, *, npde: float | None = None) -> None:
         twin = self.problem.twin
