@@ -29,6 +29,7 @@ from twin.pipeline3d import build_problem3d, run_placement3d  # noqa: E402
 from twin.scenario import load_scenario  # noqa: E402
 
 SPACING_M = 3.0  # between two paintings' centres: each needs its own robots (a Kinect sees ~2.5 m of wall)
+OVERRIDE = ""  # YAML merged on every scenario (--scenario-text)
 KINECT = {"focal": 531.0, "pixel_size": [1.0, 1.0], "fov_deg": [62.0, 48.0], "range": [0.5, 5.0],
           "resolution": [640, 480]}
 
@@ -52,6 +53,12 @@ def gallery(k: int, samples: int = 2000) -> dict:
             "fleet": [{"type": "aerial", "count": 4 * k, "camera": KINECT, "camera_height": 0.1, "z_bounds": [0.5, 3.0],
                        "xy_bounds": "auto", "starts": "auto"}],
             "optimiser": {"algorithm": "cc", "n": 1, "patience": 100, "target_npde": 0.01}}
+
+
+def overrides(extra: dict | None = None) -> str:
+    """--scenario-text with `extra` merged on top, as YAML."""
+    from twin.typed_yaml import merge
+    return yaml.safe_dump(merge(yaml.safe_load(OVERRIDE) or {}, extra or {}))
 
 
 def timed_run(problem, seed: int) -> tuple[float, object]:
@@ -80,14 +87,14 @@ def robots(counts, seed: int) -> None:
         for n in counts:
             path = Path(tmp) / f"gallery_{n}.yaml"
             path.write_text(yaml.safe_dump(gallery(n // 4)))
-            rows.append(timed_run(build_problem3d(load_scenario(path), seed=seed), seed))
+            rows.append(timed_run(build_problem3d(load_scenario(path, override_text=overrides()), seed=seed), seed))
     report("robots", list(counts), rows)
 
 
 def samples(ms, seed: int) -> None:
     rows = [timed_run(build_problem3d(load_scenario(ROOT / "scenarios" / "museum.yaml",
-                                                    override_text=f"{{region: {{samples: {m}}}}}"), seed=seed), seed)
-            for m in ms]
+                                                    override_text=overrides({"region": {"samples": m}})),
+                                      seed=seed), seed) for m in ms]
     report("samples", list(ms), rows)
 
 
@@ -95,7 +102,7 @@ def triangles(targets, seed: int) -> None:
     from scenes import assembled
     from twin.placement.cost import NPDEEvaluator
     from twin.placement.visibility import EmbreeVisibility
-    base = build_problem3d(load_scenario(ROOT / "scenarios" / "warehouse.yaml"), seed=seed)
+    base = build_problem3d(load_scenario(ROOT / "scenarios" / "warehouse.yaml", override_text=overrides()), seed=seed)
     rows, counts = [], []
     for target in targets:
         V, F = (base.V, base.F) if target <= len(base.F) else assembled(base.V, base.F, target)
@@ -119,7 +126,9 @@ if __name__ == "__main__":
     ap.add_argument("--samples", type=int, nargs="+", default=[1000, 2000, 4000, 8000, 16000])
     ap.add_argument("--triangles", type=int, nargs="+", default=[15_000, 90_000, 350_000, 1_400_000])
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--scenario-text", default="", help="YAML merged on every scenario, e.g. an optimiser setting")
     args = ap.parse_args()
+    OVERRIDE = args.scenario_text
     for which in args.which:
         {"robots": lambda: robots(args.robots, args.seed), "samples": lambda: samples(args.samples, args.seed),
          "triangles": lambda: triangles(args.triangles, args.seed)}[which]()

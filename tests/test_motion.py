@@ -410,3 +410,32 @@ def test_trapezoids_over_tiny_steps_and_wound_yaws_always_build_and_end_at_the_g
         end = traj.value(traj.end_time())
         np.testing.assert_allclose(end[:2], P[-1], atol=1e-9)
         assert abs(wrap_angle(end[-1] - goal)) < 1e-6
+
+
+def test_the_map_check_is_exact_for_a_drone_and_a_ground_robot_against_voxels():
+    """The planning world's check, against analytic distances: a drone's sphere (r + clearance) touches a voxel
+    cube when the point-to-box distance is below that; a ground robot's grown cylinder, when the voxel's z range
+    meets the cylinder's and the circle meets the voxel's square. 1 mm either side of the boundary is left out."""
+    from twin.motion.planner import AERIAL_RADIUS, GROUND_HEIGHT, GROUND_RADIUS
+    rng = np.random.default_rng(4)
+    res, pad = 0.1, 0.12  # the grown cylinder's top (0.62 m) off the voxel grid: no face-to-face contact
+    centres = (np.floor(rng.uniform([-1, -1, 0.1], [1, 1, 1.5], (40, 3)) / res) + 0.5) * res
+    world = MapWorld(centres, res, bounds_lo=[-2, -2, 0], bounds_hi=[2, 2, 2], clearance=pad, close=0, floor_z=-1.0)
+    lo, hi = centres - res / 2, centres + res / 2
+    q = rng.uniform([-1.5, -1.5, 0.0], [1.5, 1.5, 2.0], (600, 3))
+    dist = np.linalg.norm(np.maximum(0, np.maximum(lo[None] - q[:, None], q[:, None] - hi[None])), axis=2).min(axis=1)
+    clear = np.abs(dist - (AERIAL_RADIUS + pad)) > 1e-3
+    assert np.array_equal(world.free_many("aerial", q)[clear], (dist > AERIAL_RADIUS + pad)[clear])
+    assert (~world.free_many("aerial", q)).sum() > 50 and world.free_many("aerial", q).sum() > 50  # both kinds
+    xy = q[:, :2]
+    d2 = np.linalg.norm(np.maximum(0, np.maximum(lo[None, :, :2] - xy[:, None], xy[:, None] - hi[None, :, :2])),
+                        axis=2)
+    meets_z = (lo[:, 2] < GROUND_HEIGHT + pad) & (hi[:, 2] > -pad)
+    d_ground = np.where(meets_z[None], d2, np.inf).min(axis=1)
+    clear = np.abs(d_ground - (GROUND_RADIUS + pad)) > 1e-3
+    assert np.array_equal(world.free_many("ground", xy)[clear], (d_ground > GROUND_RADIUS + pad)[clear])
+    # an edge is checked along its length: from one free side of a voxel to the other through it is not free
+    c = centres[0]
+    a, b = c + [-1.0, 0, 0], c + [1.0, 0, 0]
+    if world.free("aerial", a) and world.free("aerial", b):
+        assert not world.edge_free("aerial", a, b)

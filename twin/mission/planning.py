@@ -72,8 +72,7 @@ class FleetPlanner:
             grow = {k: max(0.0, self.spec.robot_margin - self.clearance(k)) for k in ("ground", "aerial")
                     if any(t.kind == k for t in self.problem.types)}
             bodies = [(r.kind, [r.q[0], r.q[1], 0.0] if r.kind == "ground" else r.q[:3], grow) for r in static]
-            # A world holds two SceneGraphs whose collision filters grow as the square of the boxes (GBs at
-            # 2,000 boxes): keep the worlds of this map revision only, two at most.
+            # keep the worlds of this map revision only, two at most (each holds the map's boxes twice)
             for k in [k for k in cache if k[0] != self.map.revision]:
                 del cache[k]
             if len(cache) >= 2:

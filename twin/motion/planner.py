@@ -1,29 +1,30 @@
-"""Collision-free paths through an occupancy map: Drake's SceneGraphCollisionChecker + a PRM + Dijkstra.
+"""Collision-free paths through an occupancy map: an exact check on the map's boxes (coal) + a PRM + Dijkstra.
 
-`MapWorld` turns the occupied voxel centres of a map into boxes welded to the world of a `RobotDiagramBuilder`
-diagram (the voxels a robot can reach, morphologically closed, runs of adjacent voxels merged into boxes), adds
-one robot whose collision shape is the project's (ground: a cylinder r = 0.20 m, 0.5 m tall standing on z = 0;
-aerial: a sphere r = 0.30 m) and wraps it in a `SceneGraphCollisionChecker` whose environment padding is the
-robot's clearance. One diagram and one checker per robot kind, built the first time that kind is asked about
-(so once per map revision).
+`MapWorld` turns the occupied voxel centres of a map into boxes (the voxels a robot can reach, morphologically
+closed, runs of adjacent voxels merged into boxes) in a coal broad-phase tree, with the robots that stand still,
+and checks one robot whose shape is the project's (ground: a cylinder r = 0.20 m, 0.5 m tall standing on z = 0;
+aerial: a sphere r = 0.30 m), grown by the robot's clearance, against them. One tree per robot kind, built the
+first time that kind is asked about (so once per map revision), in milliseconds.
 
-`plan_path` is a probabilistic roadmap (Kavraki et al. 1996) on that checker: uniform samples in the map's
-bounds, k-nearest-neighbour edges checked by the checker, Dijkstra (scipy.sparse.csgraph) from start to goal,
-then shortcut smoothing (greedy vertex shortcuts, then random shortcuts between points along the path).
+Not Drake's SceneGraphCollisionChecker, which this module used until session 14: SceneGraph's collision filters
+grow as the square of its geometries, so a world of the map's 1,000-2,000 boxes took 1.5-13 s to build, and a
+query cost 0.85 ms (the building's closed loop: 192 builds, 281 s; `python bench/planning_world.py` compares the
+two). Its semantics are kept: `edge_free` checks configurations every `edge_step` along the segment, endpoints
+included, as CheckEdgeCollisionFree does with edge_step_size.
+
+`plan_path` is a probabilistic roadmap (Kavraki et al. 1996) on that check: uniform samples in the map's
+bounds, k-nearest-neighbour edges checked, Dijkstra (scipy.sparse.csgraph) from start to goal, then shortcut
+smoothing (greedy vertex shortcuts, then random shortcuts between points along the path).
 """
 from __future__ import annotations
 
 import itertools
+import math
 import logging
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
-from pydrake.geometry import Box, Cylinder, Sphere
-from pydrake.math import RigidTransform
-from pydrake.multibody.plant import CoulombFriction
-from pydrake.multibody.tree import PrismaticJoint, SpatialInertia, UnitInertia
-from pydrake.planning import RobotDiagramBuilder, SceneGraphCollisionChecker
 from scipy import ndimage
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components, dijkstra
@@ -122,7 +123,7 @@ def voxel_boxes(occupied_W: np.ndarray, resolution: float, *, close: int = 0,
 class PlanningStats:
     """What one `plan_path` call did and how long each part took (seconds)."""
 
-    build_s: float = 0.0  # building this kind's diagram and checker (0 when it was already built)
+    build_s: float = 0.0  # building this kind's world (0 when it was already built)
     sample_s: float = 0.0  # drawing and checking PRM nodes
     connect_s: float = 0.0  # checking PRM edges
     search_s: float = 0.0  # Dijkstra
@@ -136,30 +137,39 @@ class PlanningStats:
 
 @dataclass
 class _KindWorld:
-    checker: SceneGraphCollisionChecker
-    q_index: np.ndarray  # where x, y (, z) sit in the plant's position vector
-    nq: int
+    manager: object  # coal DynamicAABBTreeCollisionManager of the map's boxes and the standing robots
+    objects: list  # their coal CollisionObjects (the manager holds pointers: kept alive here)
     boxes: int
     padding: float
+    grown: dict = field(default_factory=dict)  # grown size (m) -> (the robot's CollisionObject, its offset)
+
+
+def grown_robot(kind: str, padding: float):
+    """The robot's planning shape grown by `padding` m on every side, as a coal object, and where its centre sits
+    above the planned position (ground: a cylinder on z = 0; aerial: a sphere about the position). A grown
+    cylinder holds the cylinder's Minkowski sum with a ball of that radius, so the check is conservative."""
+    import coal
+    if kind == "ground":
+        shape = coal.Cylinder(GROUND_RADIUS + padding, GROUND_HEIGHT + 2 * padding)
+        offset = np.array([0.0, 0.0, 0.5 * GROUND_HEIGHT])
+    else:
+        shape, offset = coal.Sphere(AERIAL_RADIUS + padding), np.zeros(3)
+    return coal.CollisionObject(shape, coal.Transform3s(np.eye(3), np.zeros(3))), offset
 
 
 class MapWorld:
-    """The planning world of one map revision: occupied voxels as Drake collision boxes, one checker per kind.
+    """The planning world of one map revision: occupied voxels as boxes, one exact check per robot kind.
 
     occupied_W: (K, 3) voxel centres in W; resolution: voxel edge, m; bounds_lo / bounds_hi: (3,) box the robots'
     reference points must stay in (ground: x, y only); floor_z: height of the floor layer's centres: voxels with
     z < floor_z + resolution / 2 are the floor the ground robots drive on and are ignored for them (kept for aerial
-    robots). clearance: env_collision_padding per kind (a float for both), m; plan_path may change it up to
-    max_clearance.
+    robots). clearance: the distance per kind (a float for both) the robot keeps from the map, m; plan_path may
+    change it up to max_clearance.
 
-    Kept small because SceneGraph's collision filters grow as (number of geometries)²: registering 2,500 boxes
-    and building a checker on them takes ~30 s here, 500 boxes ~0.6 s. So each kind's world keeps only the
-    voxels its robot can come within max_clearance + resolution of (bounds grown by the robot's shape; a ground
-    robot's height), closes them (close_voxels, r = close; r = 1 fills gaps of ≤ 2 voxels, 0.2 m, narrower than
-    any robot) and merges them into boxes. Isolated voxels (sensor speckle) each stay a box: the museum's
-    427 aerial boxes build in ~0.8 s, with 500 random speckles added ~940 boxes in ~3.7 s;
-    drop_isolated=True removes voxels with no occupied neighbour (a real object smaller than a voxel with
-    them). More than `warn_boxes` boxes logs a warning.
+    Each kind's world keeps the voxels its robot can come within max_clearance + resolution of (bounds grown by
+    the robot's shape; a ground robot's height), closes them (close_voxels, r = close; r = 1 fills gaps of ≤ 2
+    voxels, 0.2 m, narrower than any robot) and merges them into boxes. drop_isolated=True removes voxels with
+    no occupied neighbour (sensor speckle; a real object smaller than a voxel with them).
     bodies: other robots standing still, as exact shapes: (kind, p (3,) reference point as in deconflict, grow);
     a ground robot's cylinder and an aerial robot's sphere, grown (radius and height) by `grow` m, or by
     grow[moving kind] when it is a dict (the moving robot's clearance pads them further).
@@ -167,8 +177,7 @@ class MapWorld:
 
     def __init__(self, occupied_W, resolution: float, *, bounds_lo, bounds_hi, floor_z: float = 0.05,
                  clearance: float | dict = 0.1, max_clearance: float = 0.5, close: int = 1,
-                 drop_isolated: bool = False, warn_boxes: int = 1000, edge_step: float | None = None,
-                 bodies=()):
+                 drop_isolated: bool = False, edge_step: float | None = None, bodies=()):
         self.occupied_W = np.asarray(occupied_W, dtype=float).reshape(-1, 3)
         self.bodies = [(kind, np.asarray(p, float).reshape(3), grow) for kind, p, grow in bodies]
         self.resolution = float(resolution)
@@ -179,10 +188,9 @@ class MapWorld:
         self.max_clearance = float(max_clearance)
         self.close = int(close)
         self.drop_isolated = bool(drop_isolated)
-        self.warn_boxes = int(warn_boxes)
         # half a voxel: a robot (≥ 0.4 m across) cannot step over a one-voxel wall between two checks
         self.edge_step = float(edge_step if edge_step is not None else 0.5 * self.resolution)
-        self.build_s: dict[str, float] = {}  # kind -> seconds to build its diagram and checker
+        self.build_s: dict[str, float] = {}  # kind -> seconds to build its world
         self.last_stats: PlanningStats | None = None
         self._worlds: dict[str, _KindWorld] = {}
         for kind in KINDS:
@@ -205,9 +213,8 @@ class MapWorld:
                 self.bounds_hi[2] + AERIAL_RADIUS + reach
         lo = np.array([self.bounds_lo[0] - r - reach, self.bounds_lo[1] - r - reach, z_lo])
         hi = np.array([self.bounds_hi[0] + r + reach, self.bounds_hi[1] + r + reach, z_hi])
-        return occ[np.all(occ >= lo, axis=1) & np.all(occ <= hi, axis=1)]
+        return occ[np.all((occ >= lo) & (occ <= hi), axis=1)]
 
-    # one diagram per kind, built lazily: a fleet without aerial robots never pays for their world
     def _world(self, kind: str) -> _KindWorld:
         if kind not in DIM:
             raise ValueError(f"unknown robot kind {kind!r} (known: {', '.join(KINDS)})")
@@ -218,72 +225,38 @@ class MapWorld:
         return self._worlds[kind]
 
     def _build(self, kind: str) -> _KindWorld:
+        import coal
         # 1. the voxels this kind can reach (ground robots drive on the floor layer: not an obstacle for them)
         p_WB, sizes = voxel_boxes(self.relevant_voxels(kind), self.resolution, close=self.close,
                                   drop_isolated=self.drop_isolated)
-        if len(p_WB) > self.warn_boxes:
-            _log.warning("%s planning world: %d boxes; SceneGraph's set-up grows as their square (2,500: ~30 s)",
-                         kind, len(p_WB))
-        # 2. plant and scene graph, boxes welded to the world
-        builder = RobotDiagramBuilder(time_step=0.0)
-        plant = builder.plant()
-        world = plant.world_body()
-        friction = CoulombFriction(0.6, 0.5)
-        for i, (p, s) in enumerate(zip(p_WB, sizes)):
-            plant.RegisterCollisionGeometry(world, RigidTransform(p), Box(*s), f"voxels_{i}", friction)
-        for i, (other, p, grow) in enumerate(self.bodies):  # standing robots, exact
+        I3 = np.eye(3)
+        objects = [coal.CollisionObject(coal.Box(*s), coal.Transform3s(I3, p)) for p, s in zip(p_WB, sizes)]
+        # 2. the robots standing still, exact (grown for the moving robot's kind)
+        for other, p, grow in self.bodies:
             grow = float(grow[kind] if isinstance(grow, dict) else grow)
             if other == "ground":
                 h = GROUND_HEIGHT + grow
-                plant.RegisterCollisionGeometry(world, RigidTransform([p[0], p[1], h / 2]),
-                                                Cylinder(GROUND_RADIUS + grow, h), f"robot_{i}", friction)
+                objects.append(coal.CollisionObject(coal.Cylinder(GROUND_RADIUS + grow, h),
+                                                    coal.Transform3s(I3, np.array([p[0], p[1], h / 2]))))
             else:
-                plant.RegisterCollisionGeometry(world, RigidTransform(p), Sphere(AERIAL_RADIUS + grow), f"robot_{i}",
-                                                friction)
-        # 3. the robot: translation joints only (x, y or x, y, z), its collision shape is round so yaw is moot
-        inst = plant.AddModelInstance(f"{kind}_robot")
-        light = SpatialInertia(1e-3, np.zeros(3), UnitInertia.SolidSphere(0.01))
-        axes = (("x", [1, 0, 0]), ("y", [0, 1, 0]), ("z", [0, 0, 1]))[:DIM[kind]]
-        parent = plant.world_frame()
-        joints = []
-        for j, (name, axis) in enumerate(axes):
-            body = plant.AddRigidBody(f"{kind}_body" if j == len(axes) - 1 else f"{kind}_link_{name}", inst, light)
-            joints.append(plant.AddJoint(PrismaticJoint(f"{kind}_{name}", parent, body.body_frame(), axis,
-                                                        -1e4, 1e4)))
-            parent = body.body_frame()
-        if kind == "ground":  # the cylinder stands on z = 0
-            plant.RegisterCollisionGeometry(body, RigidTransform([0, 0, GROUND_HEIGHT / 2]),
-                                            Cylinder(GROUND_RADIUS, GROUND_HEIGHT), "ground_collision", friction)
-        else:
-            plant.RegisterCollisionGeometry(body, RigidTransform(), Sphere(AERIAL_RADIUS), "aerial_collision",
-                                            friction)
-        plant.Finalize()
-        # 4. the checker; its padding is the clearance the robot must keep from the map
-        checker = SceneGraphCollisionChecker(model=builder.Build(), robot_model_instances=[inst],
-                                             edge_step_size=self.edge_step,
-                                             env_collision_padding=self.clearance[kind], self_collision_padding=0.0)
-        q_index = np.array([j.position_start() for j in joints])
-        return _KindWorld(checker, q_index, plant.num_positions(), len(p_WB), self.clearance[kind])
+                objects.append(coal.CollisionObject(coal.Sphere(AERIAL_RADIUS + grow), coal.Transform3s(I3, p)))
+        manager = coal.DynamicAABBTreeCollisionManager()
+        for o in objects:
+            o.computeAABB()
+            manager.registerObject(o)
+        manager.setup()
+        return _KindWorld(manager, objects, len(p_WB), self.clearance[kind])
 
     def _set_clearance(self, kind: str, clearance: float) -> None:
         self._check_clearance(clearance)
         w = self._world(kind)
         if clearance != w.padding:
-            w.checker.SetPaddingAllRobotEnvironmentPairs(float(clearance))
             w.padding = float(clearance)
             self.clearance[kind] = float(clearance)
 
     def num_boxes(self, kind: str) -> int:
         """How many merged boxes stand for the map in this kind's world."""
         return self._world(kind).boxes
-
-    def _q(self, kind: str, P: np.ndarray) -> list[np.ndarray]:
-        """(N, ≥ d) robot parameters -> the plant position vectors of the checker."""
-        w = self._world(kind)
-        P = np.atleast_2d(np.asarray(P, dtype=float))[:, :DIM[kind]]
-        Q = np.zeros((len(P), w.nq))
-        Q[:, w.q_index] = P
-        return list(Q)
 
     def free(self, kind: str, q) -> bool:
         """Whether the robot at q ((x, y[, yaw]) or (x, y, z[, yaw])) keeps its clearance from the map."""
@@ -292,22 +265,50 @@ class MapWorld:
     def free_many(self, kind: str, Q) -> np.ndarray:
         """free() for each row of Q (N, ≥ d) -> (N,) bool."""
         Q = np.atleast_2d(np.asarray(Q, dtype=float))
-        if len(Q) == 0:
-            return np.zeros(0, dtype=bool)
-        return np.array(self._world(kind).checker.CheckConfigsCollisionFree(self._q(kind, Q)), dtype=bool)
+        return np.array([self._free(kind, q) for q in Q], dtype=bool)
+
+    def _free(self, kind: str, q, grow: float = 0.0) -> bool:
+        """The robot at q, grown by its clearance and `grow` m more, touches nothing of this world."""
+        import coal
+        w = self._world(kind)
+        key = round(w.padding + grow, 9)
+        if key not in w.grown:
+            if len(w.grown) >= 64:
+                w.grown.clear()
+            w.grown[key] = grown_robot(kind, key)
+        body, offset = w.grown[key]
+        p = offset.copy()
+        p[:DIM[kind]] += q[:DIM[kind]]
+        body.setTransform(coal.Transform3s(np.eye(3), p))
+        body.computeAABB()
+        hit = coal.CollisionCallBackDefault()
+        w.manager.collide(body, hit)
+        return not hit.data.result.isCollision()
 
     def edges_free(self, kind: str, A, B) -> np.ndarray:
-        """Whether each straight segment A[i] -> B[i] (positions) is collision-free -> (N,) bool."""
-        A, B = np.atleast_2d(A), np.atleast_2d(B)
-        if len(A) == 0:
-            return np.zeros(0, dtype=bool)
-        edges = list(zip(self._q(kind, A), self._q(kind, B)))
-        return np.array(self._world(kind).checker.CheckEdgesCollisionFree(edges), dtype=bool)
+        """Whether each straight segment A[i] -> B[i] (positions) is collision-free -> (N,) bool (`edge_free`)."""
+        A, B = np.atleast_2d(np.asarray(A, float)), np.atleast_2d(np.asarray(B, float))
+        return np.array([self.edge_free(kind, a, b) for a, b in zip(A, B)], dtype=bool)
 
     def edge_free(self, kind: str, a, b) -> bool:
-        w = self._world(kind)
-        qa, qb = self._q(kind, np.stack([a, b]))
-        return bool(w.checker.CheckEdgeCollisionFree(qa, qb))
+        """The straight move a -> b is free. A piece of length L is free when the robot at its midpoint, grown by
+        L / 2 (rounded up to a quarter of `edge_step`), is: that body holds the robot at every point of the
+        piece (both shapes are round and the move is straight). A piece that fails is halved; one no longer
+        than `edge_step` is checked at its ends, as Drake's CheckEdgeCollisionFree checks every edge_step. So
+        an open edge costs one check, and no edge is called free that the sampled check would call blocked."""
+        d, q = DIM[kind], 0.25 * self.edge_step
+        pieces = [(np.asarray(a, float)[:d], np.asarray(b, float)[:d])]
+        while pieces:
+            a, b = pieces.pop()
+            length = float(np.linalg.norm(b - a))
+            if length <= self.edge_step:
+                if not (self._free(kind, a) and self._free(kind, b)):
+                    return False
+                continue
+            mid = 0.5 * (a + b)
+            if not self._free(kind, mid, grow=q * math.ceil(0.5 * length / q)):
+                pieces += [(a, mid), (mid, b)]
+        return True
 
 
 # --- planning --------------------------------------------------------------------------------------------------
@@ -394,7 +395,7 @@ def _drop_degenerate(P: list[np.ndarray], tol: float = 1e-6) -> list[np.ndarray]
 
 def lattice_path(world: MapWorld, kind: str, start, goal, lo, hi, h: float) -> list[np.ndarray] | None:
     """The shortest path on a lattice of spacing h over [lo, hi] (the plane: ground robots), or None: nodes the
-    checker finds free, 8-connected edges it finds free, start and goal joined to the free nodes of their
+    map check finds free, 8-connected edges it finds free, start and goal joined to the free nodes of their
     cells' corners and neighbours, Dijkstra. Resolution-complete: a path of free lattice edges is found
     whenever one exists."""
     xs, ys = np.arange(lo[0], hi[0] + 1e-9, h), np.arange(lo[1], hi[1] + 1e-9, h)
@@ -432,7 +433,7 @@ def plan_path(world: MapWorld, kind: str, q_start, q_goal, *, clearance: float, 
               stats: PlanningStats | None = None) -> list[np.ndarray] | None:
     """A collision-free polyline of positions ((x, y) ground, (x, y, z) aerial) from q_start to q_goal, or None.
 
-    Probabilistic roadmap on the world's SceneGraphCollisionChecker (padding = clearance): `samples` uniform
+    Probabilistic roadmap on the world's exact check (the robot grown by clearance): `samples` uniform
     nodes in the bounds (aerial z in z_bounds ∩ bounds), each joined to its k nearest neighbours by checked
     straight edges, Dijkstra from start to goal; when start and goal are not connected, another batch of twice
     as many nodes is added, up to `rounds` batches or `timeout_s`. For a ground robot the roadmap's failure is
