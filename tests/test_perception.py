@@ -367,21 +367,3 @@ def test_planar_scan_sees_a_wall_at_its_range_within_its_field_of_view_only():
     assert len(behind) == 0
     noisy = planar_scan_W(scene, np.array([0.0, 0.0, 0.15]), 0.0, rng=np.random.default_rng(0))
     assert 0.005 < np.std(noisy[:, 0] - 2.0) < 0.04 and len(noisy) == len(p)
-
-
-def test_the_voxel_sets_kept_up_to_date_between_inserts_equal_a_full_read_of_the_tree():
-    """The occupied and free sets are read again only in the boxes each insert touched: after many inserts from
-    several origins, some beyond max_range, they equal a full read of the tree's leaves (pruned ones too)."""
-    from twin.perception.octomap_map import OccupancyMap
-    rng = np.random.default_rng(5)
-    m = OccupancyMap(0.1, max_range=2.0)
-    wall = np.column_stack([rng.uniform(-3, 3, 4000), np.full(4000, 1.5), rng.uniform(0, 2, 4000)])
-    for k in range(12):
-        origin = np.array([rng.uniform(-2, 2), rng.uniform(-1.5, 0.5), rng.uniform(0.2, 1.5)])
-        m.insert_cloud(wall[rng.choice(len(wall), 600)] + rng.normal(0, 0.02, (600, 3)), origin)
-        if k % 3 == 2:
-            m.occupied_keys()  # some revisions read in between, some not
-    incremental = (m.occupied_keys(), m.free_keys())
-    full = m._leaf_keys()
-    assert len(incremental[0]) > 100 and len(incremental[1]) > 1000
-    assert all(np.array_equal(a, b) for a, b in zip(incremental, full))

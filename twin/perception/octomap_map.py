@@ -82,8 +82,6 @@ class OccupancyMap:
         self.tree = octomap.OcTree(self.resolution)
         self._cache = {}
         self._cache_revision = -1
-        self._sets = None  # {'occupied', 'free'}: sorted voxel keys at the last `_voxels`, kept up to date
-        self._dirty: list[tuple[np.ndarray, np.ndarray]] = []  # boxes (lo, hi) inserts touched since then
         # end points per voxel: sorted packed codes, their coordinate sums (K, 3), the sums of the products of
         # their coordinates relative to the voxel's corner (K, 6: xx, xy, xz, yy, yz, zz) and counts (K,)
         self._hit_codes = np.zeros(0, np.int64)
@@ -102,11 +100,7 @@ class OccupancyMap:
         if len(p):
             origin = np.ascontiguousarray(p_WS, float).reshape(3)
             self.tree.insertPointCloud(p, origin, maxrange=self.max_range, discretize=bool(discretize))
-            r = np.linalg.norm(p - origin, axis=1)
-            self._add_hits(p[r <= self.max_range])  # octomap drops the rest
-            # every voxel this insert touched lies on a beam, cut at max_range: the voxel sets change only here
-            reach = origin + (p - origin) * np.minimum(1.0, self.max_range / np.maximum(r, 1e-12))[:, None]
-            self._dirty.append((np.minimum(reach.min(axis=0), origin), np.maximum(reach.max(axis=0), origin)))
+            self._add_hits(p[np.linalg.norm(p - origin, axis=1) <= self.max_range])  # octomap drops the rest
         self.revision += 1
 
     def _add_hits(self, p_W: np.ndarray) -> None:
@@ -180,58 +174,33 @@ class OccupancyMap:
 
     # -- voxel sets ------------------------------------------------------------------------------------------
     def _voxels(self) -> dict:
-        """{'occupied': keys (K, 3), 'free': keys (L, 3)} at `resolution`, pruned leaves expanded, sorted. The
-        first call reads every leaf; later ones read again only the leaves in the boxes the inserts since
-        touched (`insert_cloud`), which is where the sets can have changed (a test checks it against a full
-        read)."""
+        """{'occupied': keys (K, 3), 'free': keys (L, 3)} at `resolution`, pruned leaves expanded."""
         if self._cache_revision != self.revision:
             self._cache = {}
             self._cache_revision = self.revision
         if "occupied" not in self._cache:
-            if self._sets is None:
-                self._sets = dict(zip(("occupied", "free"), self._leaf_keys()))
-            for lo, hi in self._dirty:
-                k_lo = np.floor(lo / self.resolution).astype(np.int64) - 1
-                k_hi = np.floor(hi / self.resolution).astype(np.int64) + 1
-                new = self._leaf_keys(k_lo, k_hi)
-                for name, keys in zip(("occupied", "free"), new):
-                    old = self._sets[name]
-                    outside = ~np.all((old >= k_lo) & (old <= k_hi), axis=1)
-                    both = np.concatenate([old[outside], keys])
-                    self._sets[name] = both[np.argsort(pack_keys(both), kind="stable")]
-            self._dirty = []
-            self._cache.update(self._sets)
+            centres, sizes, occupied = [], [], []
+            tree = self.tree
+            for leaf in tree.begin_leafs():
+                centres.append((leaf.getX(), leaf.getY(), leaf.getZ()))
+                sizes.append(leaf.getSize())
+                occupied.append(tree.isNodeOccupied(leaf))
+            c = np.array(centres, float).reshape(-1, 3)
+            n = np.rint(np.array(sizes, float) / self.resolution).astype(np.int64)  # leaf edge in voxels
+            occupied = np.array(occupied, bool)
+            # A leaf of n voxels per edge has its lower corner n/2 voxels below its centre.
+            corner = np.rint(c / self.resolution - n[:, None] / 2.0).astype(np.int64)
+            keys = [corner[n == 1]]
+            flags = [occupied[n == 1]]
+            for m in np.unique(n[n > 1]):
+                sel = n == m
+                grid = np.stack(np.meshgrid(*[np.arange(m)] * 3, indexing="ij"), axis=-1).reshape(-1, 3)
+                keys.append((corner[sel][:, None, :] + grid[None]).reshape(-1, 3))
+                flags.append(np.repeat(occupied[sel], len(grid)))
+            keys, flags = np.concatenate(keys), np.concatenate(flags)
+            for name, sel in (("occupied", flags), ("free", ~flags)):  # sorted: the same set, the same array
+                self._cache[name] = keys[sel][np.argsort(pack_keys(keys[sel]), kind="stable")]
         return self._cache
-
-    def _leaf_keys(self, k_lo=None, k_hi=None) -> tuple[np.ndarray, np.ndarray]:
-        """(occupied, free) keys of the tree's leaves, sorted, pruned leaves expanded; with k_lo, k_hi (3,) only
-        the keys in that box of keys (bounds included), read from the leaves that meet it."""
-        centres, sizes, occupied = [], [], []
-        tree = self.tree
-        leaves = tree.begin_leafs() if k_lo is None else \
-            tree.begin_leafs_bbx(k_lo * self.resolution, (k_hi + 1) * self.resolution - 1e-6 * self.resolution)
-        for leaf in leaves:
-            centres.append((leaf.getX(), leaf.getY(), leaf.getZ()))
-            sizes.append(leaf.getSize())
-            occupied.append(tree.isNodeOccupied(leaf))
-        c = np.array(centres, float).reshape(-1, 3)
-        n = np.rint(np.array(sizes, float) / self.resolution).astype(np.int64)  # leaf edge in voxels
-        occupied = np.array(occupied, bool)
-        # A leaf of n voxels per edge has its lower corner n/2 voxels below its centre.
-        corner = np.rint(c / self.resolution - n[:, None] / 2.0).astype(np.int64)
-        keys = [corner[n == 1]]
-        flags = [occupied[n == 1]]
-        for m in np.unique(n[n > 1]):
-            sel = n == m
-            grid = np.stack(np.meshgrid(*[np.arange(m)] * 3, indexing="ij"), axis=-1).reshape(-1, 3)
-            keys.append((corner[sel][:, None, :] + grid[None]).reshape(-1, 3))
-            flags.append(np.repeat(occupied[sel], len(grid)))
-        keys, flags = np.concatenate(keys), np.concatenate(flags)
-        if k_lo is not None:
-            inside = np.all((keys >= k_lo) & (keys <= k_hi), axis=1)
-            keys, flags = keys[inside], flags[inside]
-        # sorted: the same set, the same array
-        return tuple(keys[sel][np.argsort(pack_keys(keys[sel]), kind="stable")] for sel in (flags, ~flags))
 
     def _cached(self, name, make):
         self._voxels()
