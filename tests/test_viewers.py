@@ -54,3 +54,26 @@ def test_one_fleet_serves_two_viewers_13_m_apart(tmp_path):
     assert min(near) >= 1, near
     assert rec["npde"] < 0.2 and rec["npde_out_of_sample"] < 0.25
     assert (out / "coverage.png").stat().st_size > 10_000
+
+
+def test_the_closed_loops_map_region_has_each_viewers_samples_with_its_weight():
+    """On a map of what each viewer's own camera sees (the true scene's first hits, inserted as depth clouds),
+    the loop's region (`map_region`) has both viewers' samples, labelled, near their boxes, weighing 1 each."""
+    from twin.mission.placement_round import map_region
+    from twin.perception.octomap_map import OccupancyMap
+    from twin.placement.region3d import pixel_rays
+    from twin.placement.visibility import cast_rays
+    p = build_problem3d(load_scenario(TWO), seed=0)
+    occ, rng = OccupancyMap(0.1, max_range=8.0), np.random.default_rng(0)
+    for v in p.viewers:
+        o, d = pixel_rays(v.camera, v.X_WV, 20000, rng)
+        t, prim, _ = cast_rays(p.scene, o, d)
+        hit = (prim >= 0) & (t < 7.5)
+        occ.insert_cloud(o[hit] + t[hit, None] * d[hit], v.X_WV[:3, 3])
+    region, _, faces = map_region(occ, p, np.random.default_rng(1))
+    assert len(faces) == region.size and list(np.unique(region.viewer)) == [0, 1]
+    for k, v in enumerate(p.viewers):
+        mine = region.viewer == k
+        assert mine.sum() > 0.8 * v.region.samples and np.isclose(region.weights[mine].sum(), 1.0)
+        lo, hi = np.reshape(v.region.box, (2, 3))
+        assert in_box(region.points_W[mine], np.concatenate([lo - 0.1, hi + 0.1])).all()
