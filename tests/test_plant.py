@@ -69,21 +69,42 @@ def random_free_poses(problem, n, rng):
     return poses
 
 
+def off_depth_edges(render_depth, camera, X_WC, points_W, tolerance: float = 0.05) -> np.ndarray:
+    """(N,) bool: the samples whose pixel and its 8 neighbours in the rendered depth image lie within
+    `tolerance` m of one another. At a depth edge a pixel's one depth stands for surfaces metres apart, so
+    there the image backend may judge a sample differently from an exact ray: the comparison leaves them out."""
+    depth, fx, fy, cx, cy = render_depth(camera, X_WC)
+    d = np.where(np.isfinite(depth), depth, 1e3)
+    p_C = (points_W - X_WC[:3, 3]) @ X_WC[:3, :3]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = np.floor(fx * p_C[:, 0] / p_C[:, 2] + cx + 0.5).astype(np.int64)
+        v = np.floor(fy * p_C[:, 1] / p_C[:, 2] + cy + 0.5).astype(np.int64)
+    h, w = d.shape
+    u, v = np.clip(u, 1, w - 2), np.clip(v, 1, h - 2)
+    patch = np.stack([d[v + dv, u + du] for dv in (-1, 0, 1) for du in (-1, 0, 1)])
+    return patch.max(axis=0) - patch.min(axis=0) <= tolerance
+
+
 @pytest.mark.parametrize("path", SCENARIOS_3D, ids=lambda p: p.name)
 def test_embree_and_rendered_depth_agree_on_99_percent_of_samples(path):
+    """Off the depth image's edges (`off_depth_edges`), the two visibility backends agree on 99 % of the
+    samples in view, over 12 poses aimed at the region or more, until over 1000 such samples are compared."""
+    from twin.pipeline3d import DrakeDepthRenderer
+    from twin.placement.camera import pixel_density
     p = build_problem3d(load_scenario(path), seed=0)
-    reference = DepthImageVisibility(__import__("twin.pipeline3d", fromlist=["x"]).DrakeDepthRenderer(
-        p.twin, p.checker.query), p.region.points_W, p.region.normals_W)
+    render = DrakeDepthRenderer(p.twin, p.checker.query)
+    reference = DepthImageVisibility(render, p.region.points_W, p.region.normals_W)
     fast = EmbreeVisibility(p.V, p.F, p.region.points_W, p.region.normals_W)
     rng = np.random.default_rng(0)
-    agree, total = 0, 0
-    for t, params in random_free_poses(p, 12, rng):
-        X_WC = t.X_WC(params)
-        from twin.placement.camera import pixel_density
-        in_view = pixel_density(t.camera, X_WC, p.region.points_W, p.region.normals_W) > 0
-        a, b = fast(t.camera, X_WC)[in_view], reference(t.camera, X_WC)[in_view]
+    agree, total, poses = 0, 0, 0
+    while (total <= 1000 or poses < 12) and poses < 96:  # 12 poses at least, more until 1000 compared
+        (t, params), = random_free_poses(p, 1, rng)
+        X_WC, poses = t.X_WC(params), poses + 1
+        compared = (pixel_density(t.camera, X_WC, p.region.points_W, p.region.normals_W) > 0) & \
+            off_depth_edges(render, t.camera, X_WC, p.region.points_W + 2e-3 * p.region.normals_W)
+        a, b = fast(t.camera, X_WC)[compared], reference(t.camera, X_WC)[compared]
         agree += int((a == b).sum())
-        total += int(in_view.sum())
+        total += int(compared.sum())
     assert total > 1000
     assert agree / total >= 0.99
 
