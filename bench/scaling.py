@@ -3,7 +3,7 @@
 - robots: a gallery of k paintings (the museum's, 3 m apart on one long wall), one viewer per painting, 4k
   aerial robots (the museum needs 4 per painting), k = 1, 2, 4, 8: 4-32 robots, 2000 samples in all;
 - samples: the museum with m = 1000-16000;
-- triangles: the warehouse, its region's rays cast among 15k-1.4M triangles (bench/scenes.py: the same
+- triangles: the warehouse, its region's rays cast among 22k-1.4M triangles (bench/scenes.py: the same
   surfaces subdivided, the collapsed building beside it); the collision checks stay on the scene's own mesh.
 
 Each row: wall time of `run_placement3d` (CC, the swap and the polish), evaluations, robots, NPDE in sample.
@@ -124,7 +124,7 @@ if __name__ == "__main__":
     ap.add_argument("which", nargs="*", default=["robots", "samples", "triangles"])
     ap.add_argument("--robots", type=int, nargs="+", default=[4, 8, 16, 32])
     ap.add_argument("--samples", type=int, nargs="+", default=[1000, 2000, 4000, 8000, 16000])
-    ap.add_argument("--triangles", type=int, nargs="+", default=[15_000, 90_000, 350_000, 1_400_000])
+    ap.add_argument("--triangles", type=int, nargs="+", default=[20_000, 80_000, 300_000, 1_400_000])
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--scenario-text", default="", help="YAML merged on every scenario, e.g. an optimiser setting")
     args = ap.parse_args()
