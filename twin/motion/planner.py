@@ -141,19 +141,20 @@ class _KindWorld:
     objects: list  # their coal CollisionObjects (the manager holds pointers: kept alive here)
     boxes: int
     padding: float
-    grown: dict = field(default_factory=dict)  # grown size (m) -> (the robot's CollisionObject, its offset)
+    grown: dict = field(default_factory=dict)  # (padding, sweep) m -> (the robot's CollisionObject, its offset)
 
 
-def grown_robot(kind: str, padding: float):
-    """The robot's planning shape grown by `padding` m on every side, as a coal object, and where its centre sits
-    above the planned position (ground: a cylinder on z = 0; aerial: a sphere about the position). A grown
-    cylinder holds the cylinder's Minkowski sum with a ball of that radius, so the check is conservative."""
+def grown_robot(kind: str, padding: float, sweep: float = 0.0):
+    """The robot's planning shape grown by `padding` m on every side and by `sweep` m more sideways (a ground
+    robot moves in the plane), as a coal object, and where its centre sits above the planned position (ground:
+    a cylinder on z = 0; aerial: a sphere about the position). A grown cylinder holds the cylinder's Minkowski
+    sum with a ball of that radius, so the check is conservative."""
     import coal
     if kind == "ground":
-        shape = coal.Cylinder(GROUND_RADIUS + padding, GROUND_HEIGHT + 2 * padding)
+        shape = coal.Cylinder(GROUND_RADIUS + padding + sweep, GROUND_HEIGHT + 2 * padding)
         offset = np.array([0.0, 0.0, 0.5 * GROUND_HEIGHT])
     else:
-        shape, offset = coal.Sphere(AERIAL_RADIUS + padding), np.zeros(3)
+        shape, offset = coal.Sphere(AERIAL_RADIUS + padding + sweep), np.zeros(3)
     return coal.CollisionObject(shape, coal.Transform3s(np.eye(3), np.zeros(3))), offset
 
 
@@ -268,14 +269,14 @@ class MapWorld:
         return np.array([self._free(kind, q) for q in Q], dtype=bool)
 
     def _free(self, kind: str, q, grow: float = 0.0) -> bool:
-        """The robot at q, grown by its clearance and `grow` m more, touches nothing of this world."""
+        """The robot at q, grown by its clearance (and `grow` m more sideways), touches nothing of this world."""
         import coal
         w = self._world(kind)
-        key = round(w.padding + grow, 9)
+        key = (round(w.padding, 9), round(grow, 9))
         if key not in w.grown:
             if len(w.grown) >= 64:
                 w.grown.clear()
-            w.grown[key] = grown_robot(kind, key)
+            w.grown[key] = grown_robot(kind, w.padding, grow)
         body, offset = w.grown[key]
         p = offset.copy()
         p[:DIM[kind]] += q[:DIM[kind]]
