@@ -13,6 +13,7 @@ Each row: wall time of `run_placement3d` (CC, the swap and the polish), evaluati
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 import tempfile
 import time
@@ -110,13 +111,8 @@ def triangles(targets, seed: int) -> None:
         ev = NPDEEvaluator(region, combination=base.evaluator.combination,
                            visibility=EmbreeVisibility(V, F, region.points_W, region.normals_W))
         counts.append(len(F))
-        rows.append(timed_run(dataclasses_replace(base, evaluator=ev), seed))
+        rows.append(timed_run(dataclasses.replace(base, evaluator=ev), seed))
     report("triangles", counts, rows)
-
-
-def dataclasses_replace(problem, **kw):
-    import dataclasses
-    return dataclasses.replace(problem, **kw)
 
 
 if __name__ == "__main__":

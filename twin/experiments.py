@@ -98,8 +98,8 @@ def run_jobs(jobs: list, out: Path, *, executor: Executor, quiet: bool, desc: st
         else:
             todo.append(job)
     if getattr(executor, "ships_files", False):  # no shared disk: each job carries its scenario's files
-        packs: dict[str, dict] = {}
-        shipped = [Shipped(job, packs.setdefault(job.scenario, pack_scenario(job.scenario))) for job in todo]
+        packs = {path: pack_scenario(path) for path in {job.scenario for job in todo}}  # each file read once
+        shipped = [Shipped(job, packs[job.scenario]) for job in todo]
         finished = ((s.job, rec) for s, rec in executor.map_unordered(functools.partial(run_shipped, fn), shipped))
     else:
         finished = executor.map_unordered(fn, todo)
