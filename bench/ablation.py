@@ -22,6 +22,7 @@ CONFIGS = {
     "plain": "refine: false",  # Alg. 1 alone (this project's bookkeeping)
     "refine": "refine: true",  # the default: the refinement step after it (the swap, then the polish)
     "small_tc": "contribution_factor: 0.02",  # T_c = 0.02 / n instead of the paper's 1 / (4n) (session 11)
+    "no_rest": "rest: false",  # every species every iteration, as Alg. 1 is printed (before session 15)
 }
 
 
@@ -54,10 +55,11 @@ def ablation_markdown(suites: dict, seeds: int) -> str:
         for n in names:
             r = next(r for r in suites[n]["scenes"] if r["scene"] == scene)
             cells.append(f"{r['npde_out_of_sample_median']:.4f} / {r['npde_out_of_sample_worst']:.4f} "
-                         f"({r['failures']}), {r['evaluations_median'] / 1000:.0f}k")
+                         f"({r['failures']}), {r['evaluations_median'] / 1000:.0f}k, {r['wall_time_s_median']:.0f} s")
         lines.append(f"| {scene} | " + " | ".join(cells) + " |")
     lines.append("| **failures** | " + " | ".join(str(suites[n]["failures"]) for n in names) + " |")
-    lines += ["", "Each cell: median / worst NPDE (failures), median densities evaluated per run. Configurations: "]
+    lines += ["", "Each cell: median / worst NPDE (failures), median densities evaluated and wall time per run. "
+              "Configurations: "]
     lines += [f"- `{n}`: `{{optimiser: {{{CONFIGS[n]}}}}}`" for n in names]
     return "\n".join(lines) + "\n"
 

@@ -109,6 +109,76 @@ def test_the_network_a_removal_leaves_is_scored_before_a_species_is_added():
     assert len(result.sensors) == 1 and result.npde < 0.005
 
 
+@pytest.mark.parametrize("lambda_", [1, 4, 8, 16])
+def test_a_species_rests_after_as_many_failures_as_a_searching_one_makes_once_in_a_hundred(lambda_):
+    from twin.placement.cc import rest_generations
+    from twin.placement.cmaes import success_target
+    p = success_target(lambda_)
+    r = rest_generations(lambda_, p)
+    assert (1 - p) ** (lambda_ * r) <= 0.01 < (1 - p) ** (lambda_ * (r - 1))
+
+
+def test_a_resting_species_wakes_only_for_a_change_it_can_feel():
+    """Eq. (9) differs between a species' candidates only on the samples it sees, and eq. (7) is 0 wherever one
+    sensor alone meets the required density: a change elsewhere, or above the requirement, leaves it resting."""
+    ev = NPDEEvaluator(patches_region(PATCHES[:2]))
+    t = sensor_type()
+    over = lambda k: (t, np.array([*PATCHES[k], 1.5, 0.0]))  # noqa: E731
+    cc = CooperativeCMA(ev, [t], CCConfig(fixed_n=True), seed=0, initial_params=[over(0), over(0), over(1)])
+    cc.begin()
+    a, b, c = cc.population
+    for sp in cc.population:
+        sp.resting = True
+    patch0 = np.arange(ev.region.size) < 150
+    assert (cc.cache.densities[a.key][patch0] > 0).all() and not (cc.cache.densities[c.key][patch0] > 0).any()
+    cc._set_density(a, np.where(patch0, 2.0 * DENSITY, 0.0))  # above the requirement before and after
+    cc._set_density(a, np.where(patch0, 3.0 * DENSITY, 0.0))
+    assert a.resting and b.resting and c.resting
+    cc._set_density(a, np.where(patch0, 0.5 * DENSITY, 0.0))  # below it on patch 0: b can now do better
+    assert not b.resting and c.resting
+    cc._add_species(t, np.array([*PATCHES[1], 1.5, 0.0]))  # a newcomer over patch 1 wakes c
+    assert not c.resting
+
+
+def test_resting_species_cost_nothing_and_the_layout_is_as_good():
+    """Three cameras over three 2 m squares 4 m apart, each larger than what one camera covers at the density:
+    each converges to its own local optimum, with error left. Resting, each stops costing densities there,
+    while without rest (Alg. 1 as printed) every one spends λ per iteration until the patience runs out."""
+    rng = np.random.default_rng(0)
+    pts = np.vstack([np.column_stack([rng.uniform(cx - 1.0, cx + 1.0, 300), rng.uniform(cy - 1.0, cy + 1.0, 300),
+                                      np.zeros(300)]) for cx, cy in PATCHES])
+    ev = NPDEEvaluator(Region(pts, np.tile([0.0, 0.0, 1.0], (900, 1)), np.full(900, DENSITY), area=12.0))
+    t = sensor_type()
+    start = [(t, np.array([cx + 0.3, cy - 0.2, 1.5, 0.3])) for cx, cy in PATCHES]
+    runs = {}
+    for rest in (True, False):
+        spent = []
+        cfg = CCConfig(fixed_n=True, rest=rest, stop=StopCriteria(patience=60))
+        r = CooperativeCMA(ev, [t], cfg, seed=0, initial_params=start,
+                           on_iteration=lambda cc: spent.append(cc.evaluations)).run()
+        runs[rest] = (r, np.diff(spent))
+    (rested, steps), (printed, every) = runs[True], runs[False]
+    assert 0.05 < printed.npde and rested.npde <= printed.npde + 0.01  # error is left; resting loses < 1 %
+    assert (every[-10:] == 3 * 8).all()  # Alg. 1: λ = 8 per species and iteration to the end
+    assert (steps[-10:] == 0).all()  # all three rest: nothing is spent until the stop
+    assert rested.evaluations < 0.5 * printed.evaluations
+
+
+def test_stagnation_counts_the_species_that_search():
+    """Line 15's window I = 5n counts the species that can still improve the network: when every species
+    rests, the network stagnates after one iteration without improvement."""
+    ev = NPDEEvaluator(patches_region(PATCHES))
+    t = sensor_type()
+    cc = CooperativeCMA(ev, [t], CCConfig(), seed=0, initial_params=[(t, np.array([*c, 1.5, 0.0])) for c in PATCHES])
+    cc.begin()
+    history = [0.5, 0.5]
+    cc.iteration = 1
+    assert not cc._stagnating(history, last_change=0)  # three search: I = 15 iterations
+    for sp in cc.population:
+        sp.resting = True
+    assert cc._stagnating(history, last_change=0)
+
+
 def fresh_npde(sensors, centres, seed):
     """Eq. (9) of a layout on 5x as many fresh samples of the same patches (another seed): what a user gets."""
     return score_layout(NPDEEvaluator(patches_region(centres, per_patch=750, seed=1000 + seed)), sensors)

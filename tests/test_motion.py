@@ -357,6 +357,26 @@ def test_keep_apart_needs_the_margin_and_pushes_straight_out_to_it():
     assert keep(a, q, g, q_b) and q[2] == 0.3
 
 
+def test_keep_apart_against_many_robots_at_once_is_the_pairwise_rule():
+    from types import SimpleNamespace
+
+    from twin.placement.apart import apart_mask, close_pairs
+    from twin.pipeline3d import KeepApart
+    from twin.scenario import load_scenario
+    keep = KeepApart(load_scenario(ROOT / "scenarios" / "museum.yaml"))
+    kinds = [SimpleNamespace(kind="ground"), SimpleNamespace(kind="aerial")]
+    rng = np.random.default_rng(4)
+    for _ in range(50):  # robots within a metre or so of each other: about half too close
+        poses = [(kinds[k], np.r_[rng.normal(0.0, 0.5, 2), rng.uniform(0.3, 1.5), rng.uniform(0, 6.3)])
+                 for k in rng.integers(2, size=8)]
+        t, q = poses[0]
+        pairwise = [keep(t, q, o, p) for o, p in poses[1:]]
+        assert apart_mask(keep, t, q, poses[1:]).tolist() == pairwise
+        assert apart_mask(lambda *a: keep(*a), t, q, poses[1:]).tolist() == pairwise  # a hook without `mask`
+        assert close_pairs([t for t, _ in poses], [q for _, q in poses], keep) == sum(
+            not keep(*poses[i], *poses[j]) for i in range(8) for j in range(i + 1, 8))
+
+
 def test_standing_robots_are_exact_shapes_kept_at_the_margin():
     # a ground robot stands at the origin, an aerial one at (0, 3, 1.5); grown 0.05 m with 0.1 m of padding, a
     # moving robot keeps 0.15 m from their bodies: robot_distance decides, to the centimetre

@@ -374,10 +374,12 @@ def test_the_building_polish_improves_cc_and_keeps_robots_free_and_apart():
     before = [e for e in r.events if e[1] == "best"][-1][3]  # CC's incumbent
     assert r.npde <= before  # never worse (with Alg. 1's finer floor, CC leaves it little here: 0.3903 both)
     assert r.evaluations == r.history[-1][0] and r.history[-1][1] == r.npde
-    assert 12000 <= r.evaluations <= 12000 + 13 * 8  # the budget is shared, checked once per generation
+    cc_spent = r.history[r.iterations - 1][0]  # Alg. 1's own evaluations, its last iteration's entry
+    # the budget is shared (checked once per generation): the step spends at most as much again as Alg. 1 did
+    assert cc_spent < r.evaluations <= min(12000, 2 * cc_spent) + 13 * 8
     from twin.placement.result import PlacedSensor, score_layout
     assert score_layout(problem.evaluator, r.sensors) == pytest.approx(r.npde)
-    from twin.placement.polish import close_pairs
+    from twin.placement.apart import close_pairs
     assert all(problem.checker.free(s.sensor_type.kind, s.params) for s in r.sensors)
     assert close_pairs([s.sensor_type for s in r.sensors], [s.params for s in r.sensors], KeepApart(scenario)) == 0
     # the no-overlap bound, with this layout among its candidates, is positive here (the museum's is 0) and

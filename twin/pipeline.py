@@ -15,7 +15,7 @@ import numpy as np
 import shapely
 
 from .placement.camera import Camera
-from .placement.cc import CCConfig, CooperativeCMA, StopCriteria
+from .placement.cc import CCConfig, CooperativeCMA, StopCriteria, covered_threshold
 from .placement.cost import Combination, NPDEEvaluator, Region
 from .placement.dgc import DGCModel, area_per_pixel_cost, run_dgc
 from .placement.glob import run_glob
@@ -150,7 +150,7 @@ def cc_config(scenario: Scenario) -> CCConfig:
     return CCConfig(sigma0=tuple(o.sigma0), gamma=tuple(o.gamma), floor=o.floor, lambda_=o.offspring, n_initial=o.n,
                     fixed_n=o.fixed_n, stagnation_improvement=o.stagnation_improvement,
                     stagnation_window=o.stagnation_window, contribution_factor=o.contribution_factor,
-                    species_init=o.species_init, stop=stop_criteria(scenario))
+                    species_init=o.species_init, rest=o.rest, stop=stop_criteria(scenario))
 
 
 def refined(evaluator, result: PlacementResult, o, *, apart=None, fleet=(), seed: int = 0) -> PlacementResult:
@@ -162,10 +162,12 @@ def refined(evaluator, result: PlacementResult, o, *, apart=None, fleet=(), seed
     step is Alg. 1's floor γ (where the species stopped shrinking), its patience Alg. 1's; the step spends at
     most as many densities again as Alg. 1 did (within `max_evaluations`; the polish checks between its
     generations, so up to one generation more), half of it at most on the swap's candidates. Without a fleet (2D)
-    or without (6) (a fixed n) there is no swap. A result that met the target, or has no incumbent, is returned
-    as it is."""
-    if not o.refine or not result.sensors or result.stop_reason == "target":
-        return result
+    or without (6) (a fixed n) there is no swap. A result that met the target or is covered (within
+    `covered_threshold` of it: the step never drops a sensor, so it cannot better the result), or has no
+    incumbent, is returned as it is."""
+    if not o.refine or not result.sensors or result.stop_reason == "target" or \
+            result.npde <= covered_threshold(o.target_npde, evaluator.region.size):
+        return result  # a covered layout ties with any better one, and the step never drops a sensor
     left = result.evaluations if o.max_evaluations is None else \
         min(result.evaluations, o.max_evaluations - result.evaluations)  # one budget for Alg. 1 and the step
     if left <= 0:

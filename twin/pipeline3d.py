@@ -227,6 +227,17 @@ class KeepApart:
     def __call__(self, type_a, q_a, type_b, q_b) -> bool:
         return self.kinds_apart(type_a.kind, q_a, type_b.kind, q_b)
 
+    def mask(self, type_a, q_a, others) -> np.ndarray:
+        """The rule against many (type, params) pairs at once (`placement.apart.apart_mask`): one vectorised
+        distance per robot kind."""
+        from .motion.deconflict import robot_distances
+        ok = np.ones(len(others), bool)
+        for kind in {t.kind for t, _ in others}:
+            idx = [i for i, (t, _) in enumerate(others) if t.kind == kind]
+            Q = np.array([np.asarray(others[i][1], float)[:3] for i in idx])
+            ok[idx] = robot_distances(type_a.kind, np.asarray(q_a, float)[:3], kind, Q) >= self.need(type_a.kind, kind)
+        return ok
+
     def kinds_apart(self, kind_a: str, q_a, kind_b: str, q_b) -> bool:
         """The rule for robot kinds ("ground" / "aerial") rather than sensor types."""
         from .motion.deconflict import robot_distance
@@ -431,7 +442,7 @@ def fleet_bound(problem: Problem3D, *, candidates: int = 1000, seed: int = 0, la
     layouts, by eq. 9 with the scenario's f_c), `layout_apart`, `layout_meets_6`, `optimal` (that layout
     reaches the bound to 1e-3: the bound is the optimum over these candidates) and the candidates' counts."""
     from .placement.bounds import CandidateProgramme
-    from .placement.polish import close_pairs
+    from .placement.apart import close_pairs
     apart = KeepApart(problem.scenario)
     pool = [(s.sensor_type, s.params) for layout in layouts for s in layout]
     programme = CandidateProgramme(problem.evaluator, problem.types, np.random.default_rng([seed, 11]), candidates,

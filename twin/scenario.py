@@ -76,6 +76,7 @@ class OptimiserSpec:
     stagnation_window: float = 5.0  # I = window x n iterations
     contribution_factor: float = 0.25  # T_c = factor / n
     species_init: str = "random"  # new species: "random" (paper) or "aimed" at the worst-covered samples
+    rest: bool = True  # beyond the paper: converged species wait until a change touches what they see (cc.CCConfig)
     # beyond the paper: after Alg. 1, its incumbent refined (`pipeline.refined`: on a 3D fleet the swap, then the
     # joint polish), within as many densities again as Alg. 1 spent; skipped when CC stopped at the target
     refine: bool = True

@@ -13,7 +13,8 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from .cmaes import OnePlusLambdaCMA
+from .apart import apart_mask
+from .cmaes import OnePlusLambdaCMA, success_target
 from .cost import CachedNetwork, NPDEEvaluator, Sensor
 from .result import PlacedSensor, PlacementResult, score_layout
 from .species import SensorType, unit_steps
@@ -71,7 +72,20 @@ class CCConfig:
     # Beyond the paper: "aimed" starts a new species (line 20) facing a sample the network covers worst,
     # drawn in proportion to its error (eq. 7); "random" is the paper's select_random.
     species_init: str = "random"
+    # Beyond the paper: a species that has stopped improving rests (`rest_generations`) until a change of the
+    # network touches the samples it sees; False is Alg. 1 as printed (every species, every iteration).
+    rest: bool = True
     stop: StopCriteria = StopCriteria()
+
+
+def rest_generations(lambda_: int, p_target: float, false_rest: float = 0.01) -> int:
+    """Beyond the paper: after how many generations in a row without a better candidate a species counts as
+    converged while the floor γ holds its step (lines 12-13: it cannot contract), a local optimum at the
+    resolution γ. (On a plateau, where ties succeed (line 9), the step grows instead, and the species walks on.)
+    A (1+λ)-CMA-ES that still searches well has each candidate succeed with its target rate p_target, so a
+    generation fails with probability (1 - p_target)^λ; R generations fail in a row with probability at most
+    `false_rest` when R = ceil(ln(false_rest) / (λ ln(1 - p_target))): 4 for λ = 8."""
+    return max(1, math.ceil(math.log(false_rest) / (lambda_ * math.log(1.0 - p_target))))
 
 
 class Species:
@@ -84,6 +98,8 @@ class Species:
         sigma0, gamma = (unit_steps(sensor_type, v) for v in (config.sigma0, config.gamma))
         self.es = OnePlusLambdaCMA(sensor_type.to_unit(params0), sigma0=sigma0, lambda_=config.lambda_,
                                    gamma=gamma, floor=config.floor, periodic=sensor_type.periodic, rng=rng)
+        self.failed = 0  # generations in a row with no candidate better than the parent
+        self.resting = False
 
     def sensor(self, unit: np.ndarray) -> Sensor:
         return Sensor(self.type.camera, self.type.X_WC(self.type.from_unit(unit)))
@@ -118,6 +134,7 @@ class CooperativeCMA:
         self.history: list[list[float]] = []
         self.events: list[tuple[int, str, int, float]] = []  # (iteration, what, sensors after, network NPDE)
         self.on_iteration = on_iteration
+        self._rest_after = rest_generations(config.lambda_, success_target(config.lambda_))
         self._initial = initial_params
         # Beyond the paper: apart(type_a, params_a, type_b, params_b) says whether two sensors can stand there
         # together (mobile robots cannot share a place); a candidate must be apart from the other species'
@@ -146,7 +163,7 @@ class CooperativeCMA:
         sp = Species(self._next_key, sensor_type, params, self.config, self.rng)
         self._next_key += 1
         self.population.append(sp)
-        self.cache.set(sp.key, self.evaluator.density(sp.sensor(sp.es.x)))
+        self._set_density(sp, self.evaluator.density(sp.sensor(sp.es.x)))
         self.evaluations += 1
         return True
 
@@ -173,9 +190,14 @@ class CooperativeCMA:
                     best = (f, t, params)
         return best[1], best[2]
 
+    def _close(self, sensor_type: SensorType, params, skip: Species | None = None) -> list[Species]:
+        """The other species whose representatives stand too close to a candidate (`apart`)."""
+        others = [o for o in self.population if o is not skip]
+        ok = apart_mask(self.apart, sensor_type, params, [(o.type, o.representative) for o in others])
+        return [o for o, fine in zip(others, ok) if not fine]
+
     def _apart_from_all(self, sensor_type: SensorType, params, skip: Species | None = None) -> bool:
-        return self.apart is None or all(self.apart(sensor_type, params, o.type, o.representative)
-                                         for o in self.population if o is not skip)
+        return self.apart is None or not self._close(sensor_type, params, skip)
 
     def _pushed_apart(self, sensor_type: SensorType, params: np.ndarray, skip: Species | None = None
                       ) -> np.ndarray | None:
@@ -188,8 +210,7 @@ class CooperativeCMA:
             return None
         q = np.asarray(params, float)
         for _ in range(3):
-            close = [o for o in self.population
-                     if o is not skip and not self.apart(sensor_type, q, o.type, o.representative)]
+            close = self._close(sensor_type, q, skip)
             if not close:
                 break
             for o in close:
@@ -201,7 +222,27 @@ class CooperativeCMA:
 
     def _remove_species(self, sp: Species) -> None:
         self.population.remove(sp)
+        old = self.cache.densities[sp.key]
         self.cache.remove(sp.key)
+        self._wake(old, np.zeros_like(old))
+
+    def _set_density(self, sp: Species, density: np.ndarray) -> None:
+        """A species' representative moved (or a new one came: no density before)."""
+        old = self.cache.densities.get(sp.key)
+        self.cache.set(sp.key, density)
+        self._wake(np.zeros_like(density) if old is None else old, density)
+
+    def _wake(self, old: np.ndarray, new: np.ndarray) -> None:
+        """One sensor's density went from `old` to `new`: the resting species that see (d > 0 at) a sample where
+        that can matter start again. A species' candidates differ in eq. (9) only on the samples they see, so a
+        change elsewhere cannot move its optimum; nor can one where the sensor meets the required density
+        before and after (eq. 7's error is 0 there whatever the others add, f_c being monotone)."""
+        changed = (old != new) & (np.minimum(old, new) < self.evaluator.region.required)
+        if not changed.any():
+            return
+        for o in self.population:
+            if o.resting and np.any(changed & (self.cache.densities[o.key] > 0)):
+                o.resting, o.failed = False, 0
 
     def contributions(self) -> dict[int, float]:
         """Eq. (11) for every species' representative."""
@@ -211,8 +252,10 @@ class CooperativeCMA:
         return self.cache.npde()
 
     def _stagnating(self, npde_by_iteration: list[float], last_change: int) -> bool:
-        """Line 15: the network's NPDE is not T_i lower (relatively) than it was I = 5n iterations ago."""
-        window = max(1, int(math.ceil(self.config.stagnation_window * len(self.population))))
+        """Line 15: the network's NPDE is not T_i lower (relatively) than it was I = 5n iterations ago; n counts
+        the species that search (not `resting`), since only they can improve it."""
+        searching = sum(not s.resting for s in self.population)
+        window = max(1, int(math.ceil(self.config.stagnation_window * searching)))
         if self.iteration - last_change < window:
             return False
         then = npde_by_iteration[self.iteration - window]
@@ -240,7 +283,7 @@ class CooperativeCMA:
         cfg = self.config
         if not self.population:  # the closed loop may have removed every species (unreachable, failed robots)
             self._add_species()
-        for sp in list(self.population):  # line 4
+        for sp in [s for s in self.population if not s.resting]:  # line 4 (resting species wait: `rest`)
             # the parent's fitness against the current representatives of the others (a stale one would
             # break the success rule)
             sp.es.f = self.cache.score(sp.key, self.cache.densities[sp.key])
@@ -262,8 +305,11 @@ class CooperativeCMA:
             for j, d in zip(ok, evaluated):
                 densities[j], fitness[j] = d, self.cache.score(sp.key, d)
             self.evaluations += len(ok)
+            before = sp.es.f
             if sp.es.tell(candidates, fitness):  # lines 7-13
-                self.cache.set(sp.key, densities[int(np.argmin(fitness))])
+                self._set_density(sp, densities[int(np.argmin(fitness))])
+            sp.failed = 0 if min(fitness) < before else sp.failed + 1
+            sp.resting = cfg.rest and sp.failed >= self._rest_after and sp.es.pinned
         self.iteration += 1  # line 14: 𝔋 <- best of every species (the cache holds them)
         current = self.network_npde()
         self._npde_by_iteration.append(current)
@@ -284,7 +330,7 @@ class CooperativeCMA:
             threshold = cfg.contribution_factor / max(1, len(self.population))  # T_c = 1/(4n)
             weak = [s for s in self.population if contrib[s.key] < threshold]
             for sp in weak:
-                self._remove_species(sp)  # lines 16-17: 𝔓 and 𝔋 lose the unproductive species
+                self._remove_species(sp)  # lines 16-17: 𝔓 and 𝔋 lose the unproductive species (waking the rest)
                 self.events.append((self.iteration, "remove", len(self.population), current))
             # the smaller network is scored before a species is added (it may be the best yet; then its own
             # removal trial waits for the next stagnation)
@@ -301,13 +347,15 @@ class CooperativeCMA:
                     self._remove_species(weakest)
                     self.events.append((self.iteration, "trial", len(self.population), current))
                 self._trial_for, self._since_best = self._best_key, -cfg.stop.patience
-            for sp in self.population:  # lines 18-19: diversification
-                sp.es.double_step()
+            before = list(self.population)
             covered = self._key_of(self.network_npde(), self._network())[0] \
                 <= self.tolerance  # on the validation samples too
             if not (covered or shrink) and self._add_species():  # lines 20-21
                 self.events.append((self.iteration, "add", len(self.population), current))
                 self._consider(self.network_npde())
+            for sp in before:  # lines 18-19: diversification, of the species the change touched (awake)
+                if not sp.resting:
+                    sp.es.double_step()
             self._npde_by_iteration[-1] = self.network_npde()
             self._last_change = self.iteration
         return False
@@ -322,6 +370,7 @@ class CooperativeCMA:
         for sp in self.population:
             self.cache.set(sp.key, evaluator.density(sp.sensor(sp.es.x)))
             self.evaluations += 1
+            sp.resting, sp.failed = False, 0  # every fitness changed
         current = self.network_npde()
         self._npde_by_iteration[-1] = current
         self._best_network = current

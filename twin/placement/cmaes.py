@@ -11,6 +11,11 @@ import math
 import numpy as np
 
 
+def success_target(lambda_: int) -> float:
+    """The success rate the step size is steered to, p_target = 1 / (5 + sqrt(λ) / 2) (Igel et al., 2007)."""
+    return 1.0 / (5.0 + math.sqrt(lambda_) / 2.0)
+
+
 class OnePlusLambdaCMA:
     """State of one species: parent h, step σ, covariance C, evolution path p_c, smoothed success p_succ.
 
@@ -40,13 +45,14 @@ class OnePlusLambdaCMA:
         self.rng = rng
         lam = self.lambda_
         self.d = 1.0 + n / (2.0 * lam)
-        self.p_target = 1.0 / (5.0 + math.sqrt(lam) / 2.0)
+        self.p_target = success_target(lam)
         self.p_succ = self.p_target
         self.c_p = self.p_target * lam / (2.0 + self.p_target * lam)
         self.c_c = 2.0 / (n + 2.0)
         self.c_cov = 2.0 / (n**2 + 6.0)
         self.p_thresh = 0.44
         self.f = math.inf  # parent fitness; re-evaluated by the caller when the other species change
+        self.pinned = False  # the last update was refused by the floor γ (lines 12-13): the search cannot contract
         self._raw: np.ndarray | None = None
 
     def repair(self, raw: np.ndarray) -> np.ndarray:
@@ -88,7 +94,8 @@ class OnePlusLambdaCMA:
                     np.outer(pc_new, pc_new) + self.c_c * (2.0 - self.c_c) * C_new)
         # lines 12-13: keep σ', C' only while the distribution stays wider than γ in every coordinate
         variance = sigma_new**2 * np.diag(C_new)
-        if np.all((np.sqrt(variance) if self.floor == "std" else variance) > self.gamma):
+        self.pinned = not np.all((np.sqrt(variance) if self.floor == "std" else variance) > self.gamma)
+        if not self.pinned:
             self.sigma, self.C, self.pc = sigma_new, C_new, pc_new
             self.A = np.linalg.cholesky(self.C)
         return replaced

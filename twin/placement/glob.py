@@ -14,6 +14,7 @@ from typing import Sequence
 import cma
 import numpy as np
 
+from .apart import apart_mask
 from .cc import StopCriteria, covered_threshold
 from .cost import NPDEEvaluator, Sensor
 from .polish import violations
@@ -53,7 +54,7 @@ def run_glob(evaluator: NPDEEvaluator, sensor_types: Sequence[SensorType], *, se
         for t in types:
             q = t.sample_initial(rng)
             for _ in range(20):  # with `apart`, a random start keeps away from the sensors already drawn
-                if apart is None or all(apart(t, q, o, p) for o, p in zip(types, initial_params)):
+                if apart_mask(apart, t, q, zip(types, initial_params)).all():
                     break
                 q = t.sample_initial(rng)
             initial_params.append(q)

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 import cma
 import numpy as np
 
+from .apart import close_pairs
 from .cost import NPDEEvaluator, Sensor, satisfies_contribution_constraint
 from .result import PlacedSensor, PlacementResult
 from .species import JointParams, unit_steps
@@ -38,12 +39,6 @@ class Polished:
     evaluations: int
     generations: int
     history: list[list[float]] = field(default_factory=list)
-
-
-def close_pairs(types, params, apart) -> int:
-    """How many pairs of the sensors (types[i], params[i]) break `apart` (CC's keep-apart hook)."""
-    return sum(not apart(types[i], params[i], types[j], params[j])
-               for i in range(len(params)) for j in range(i + 1, len(params)))
 
 
 def violations(types, params, apart=None) -> int:

@@ -13,6 +13,7 @@ import time
 
 import numpy as np
 
+from .apart import apart_mask
 from .bounds import candidate_poses
 from .cost import NPDEEvaluator, Sensor, satisfies_contribution_constraint
 from .polish import continued
@@ -74,8 +75,7 @@ class _LocalSearch:
         """(K,) which candidates keep apart from candidate j (never j itself)."""
         if j not in self._apart_from:
             tj, qj = self.poses[j]
-            ok = np.ones(len(self.poses), bool) if self.apart is None else \
-                np.array([self.apart(t, q, tj, qj) for t, q in self.poses])
+            ok = apart_mask(self.apart, tj, qj, self.poses)
             ok[j] = False
             self._apart_from[j] = ok
         return self._apart_from[j]
