@@ -6,7 +6,8 @@
 - triangles: the warehouse, its region's rays cast among 22k-1.4M triangles (bench/scenes.py: the same
   surfaces subdivided, the collapsed building beside it); the collision checks stay on the scene's own mesh.
 
-Each row: wall time of `run_placement3d` (CC, the swap and the polish), evaluations, robots, NPDE in sample.
+Each row: wall time of `run_placement3d` (CC, the swap and the polish), evaluations, robots, NPDE in sample and
+on 5x as many fresh samples.
 
     python bench/scaling.py [robots|samples|triangles ...] [--robots 4 8 16 32] [--seed 0]
 """
@@ -26,7 +27,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "bench"))
 
-from twin.pipeline3d import build_problem3d, run_placement3d  # noqa: E402
+from twin.pipeline3d import build_problem3d, out_of_sample_npde3d, run_placement3d  # noqa: E402
 from twin.scenario import load_scenario  # noqa: E402
 
 SPACING_M = 3.0  # between two paintings' centres: each needs its own robots (a Kinect sees ~2.5 m of wall)
@@ -62,10 +63,12 @@ def overrides(extra: dict | None = None) -> str:
     return yaml.safe_dump(merge(yaml.safe_load(OVERRIDE) or {}, extra or {}))
 
 
-def timed_run(problem, seed: int) -> tuple[float, object]:
+def timed_run(problem, seed: int) -> tuple[float, object, float]:
+    """Wall time, result and out-of-sample NPDE of one run."""
     t0 = time.perf_counter()
     r = run_placement3d(problem, algorithm="cc", seed=seed)
-    return time.perf_counter() - t0, r
+    wall = time.perf_counter() - t0
+    return wall, r, out_of_sample_npde3d(problem, r.sensors).npde
 
 
 def slope(x, y) -> float:
@@ -73,13 +76,14 @@ def slope(x, y) -> float:
 
 
 def report(what: str, xs, rows) -> None:
-    for x, (wall, r) in zip(xs, rows):
+    for x, (wall, r, oos) in zip(xs, rows):
         print(f"{what} {x:>9,}: {wall:7.1f} s wall, {r.evaluations:7d} evaluations, {len(r.sensors):2d} robots, "
-              f"NPDE {r.npde:.4f}", flush=True)
-    walls = [w for w, _ in rows]
-    print(f"{what}: fitted exponents, wall time {slope(xs, walls):.2f}, evaluations "
-          f"{slope(xs, [r.evaluations for _, r in rows]):.2f}, wall time per evaluation "
-          f"{slope(xs, [w / r.evaluations for w, r in rows]):.2f}", flush=True)
+              f"NPDE {r.npde:.4f} in sample, {oos:.4f} out of sample", flush=True)
+    walls, evaluations = [w for w, _, _ in rows], [r.evaluations for _, r, _ in rows]
+    print(f"{what}: fitted exponents, wall time {slope(xs, walls):.2f}, evaluations {slope(xs, evaluations):.2f}, "
+          f"wall time per evaluation {slope(xs, [w / e for w, e in zip(walls, evaluations)]):.2f}; "
+          f"between the last two: wall time {slope(xs[-2:], walls[-2:]):.2f}, evaluations "
+          f"{slope(xs[-2:], evaluations[-2:]):.2f}", flush=True)
 
 
 def robots(counts, seed: int) -> None:

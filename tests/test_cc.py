@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from twin.placement.camera import Camera
-from twin.placement.cc import CCConfig, CooperativeCMA, StopCriteria
+from twin.placement.cc import CCConfig, CooperativeCMA
+from twin.placement.stop import StopCriteria
 from twin.placement.cost import NPDEEvaluator, Region
 from twin.placement.result import PlacedSensor, score_layout
 from twin.placement.species import DownwardCamera2D

@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from twin.figures import best_so_far, convergence_png
-from twin.placement.cc import CCConfig, CooperativeCMA, StopCriteria
+from twin.placement.cc import CCConfig, CooperativeCMA
+from twin.placement.stop import StopCriteria
 from twin.placement.cost import NPDEEvaluator
 from twin.placement.glob import run_glob
 from twin.placement.species import DownwardCamera2D
@@ -118,7 +119,7 @@ def test_convergence_png_writes_a_non_empty_png_and_returns_the_end_figures(tmp_
 
 
 def test_glob_stops_at_the_target_by_ccs_rule_margin_and_validation_samples():
-    from twin.placement.cc import covered_threshold
+    from twin.placement.stop import covered_threshold
     one = PATCHES[:1]  # one patch, which one camera covers
     ev = NPDEEvaluator(patches_region(one))
     target = 0.05

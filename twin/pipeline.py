@@ -15,7 +15,8 @@ import numpy as np
 import shapely
 
 from .placement.camera import Camera
-from .placement.cc import CCConfig, CooperativeCMA, StopCriteria, covered_threshold
+from .placement.cc import CCConfig, CooperativeCMA
+from .placement.stop import StopCriteria, covered_threshold
 from .placement.cost import Combination, NPDEEvaluator, Region
 from .placement.dgc import DGCModel, area_per_pixel_cost, run_dgc
 from .placement.glob import run_glob

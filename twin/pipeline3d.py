@@ -402,7 +402,8 @@ def fleet_limit(problem: Problem3D, *, seed: int = 0, restarts: int = 3) -> dict
     """The physical limit of the fleet: the NPDE it would reach if every robot covered as much of the region as
     the best single robot of its type can, without overlap: max(0, 1 - Σ_type count x c_type), with c_type the
     best single-robot coverage 1 - NPDE found by CC with one species of that type (`restarts` seeds)."""
-    from .placement.cc import CCConfig, StopCriteria
+    from .placement.cc import CCConfig
+    from .placement.stop import StopCriteria
     best = {}
     for t in problem.types:
         covers = []

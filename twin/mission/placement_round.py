@@ -20,7 +20,8 @@ from ..perception.octomap_map import OccupancyMap
 from ..pipeline import VALIDATION, cc_config, combination_of, refined
 from ..pipeline3d import Problem3D
 from ..placement.camera import pixel_density
-from ..placement.cc import CooperativeCMA, StopCriteria
+from ..placement.cc import CooperativeCMA
+from ..placement.stop import StopCriteria
 from ..placement.cost import NPDEEvaluator, Region, merged_regions, uniform_required_density
 from ..placement.region3d import RegionError, in_box, sample_seen_surface, sample_surfaces_in_box
 from ..placement.result import PlacedSensor, score_layout

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 import shapely
 
-from .cc import StopCriteria
+from .stop import StopCriteria
 from .cost import NPDEEvaluator
 from .result import PlacedSensor, PlacementResult, score_layout
 from .species import DownwardCamera2D

@@ -15,7 +15,7 @@ import cma
 import numpy as np
 
 from .apart import apart_mask
-from .cc import StopCriteria, covered_threshold
+from .stop import StopCriteria, covered_threshold
 from .cost import NPDEEvaluator, Sensor
 from .polish import violations
 from .result import PlacedSensor, PlacementResult, score_layout
@@ -41,7 +41,7 @@ def run_glob(evaluator: NPDEEvaluator, sensor_types: Sequence[SensorType], *, se
     count, as the polish does, without computing its densities, and is never taken as the best. If no
     candidate was feasible the result has no sensors, NPDE inf and a stop reason that says so.
 
-    The target stops it by CC's rule (`cc.covered_threshold`): the best is at or below t - 2 sqrt(t / m) on its
+    The target stops it by CC's rule (`stop.covered_threshold`): the best is at or below t - 2 sqrt(t / m) on its
     own samples and, given `validation` (another draw of the region), on those too (its densities counted).
     """
     t0 = time.perf_counter()

@@ -9,7 +9,7 @@ from typing import Sequence
 import cma
 import numpy as np
 
-from .cc import StopCriteria
+from .stop import StopCriteria
 from .cost import NPDEEvaluator, Sensor, relative_contribution
 from .result import PlacedSensor, PlacementResult
 from .species import SensorType, unit_steps
