@@ -317,9 +317,13 @@ class CooperativeCMA:
             before = list(self.population)
             covered = self._key_of(self.network_npde(), self._network())[0] \
                 <= self.tolerance  # on the validation samples too
-            if not (covered or shrink) and self._add_species():  # lines 20-21
+            added = not (covered or shrink) and self._add_species()
+            if added:  # lines 20-21
                 self.events.append((self.iteration, "add", len(self.population), current))
                 self._consider(self.network_npde())
+            if not (weak or shrink or added):  # nothing changed: every species diversifies, as printed
+                for sp in before:
+                    sp.resting, sp.failed = False, 0
             for sp in before:  # lines 18-19: diversification, of the species the change touched (awake)
                 if not sp.resting:
                     sp.es.double_step()
