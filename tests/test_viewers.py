@@ -77,3 +77,26 @@ def test_the_closed_loops_map_region_has_each_viewers_samples_with_its_weight():
         assert mine.sum() > 0.8 * v.region.samples and np.isclose(region.weights[mine].sum(), 1.0)
         lo, hi = np.reshape(v.region.box, (2, 3))
         assert in_box(region.points_W[mine], np.concatenate([lo - 0.1, hi + 0.1])).all()
+
+
+def test_the_closed_loop_maps_and_serves_two_viewers_13_m_apart(tmp_path):
+    """Unknown map, end to end: the explorer maps each viewer's region in turn (13 m apart, beyond a Kinect's
+    5 m), and the fleet ends with robots at both, without a collision."""
+    data = yaml.safe_load(TWO.read_text())
+    for v in data["viewers"]:
+        v["region"]["samples"] = 200
+    data["mission"] = {"max_rounds": 4}
+    f = tmp_path / "two.yaml"
+    f.write_text(yaml.safe_dump(data))
+    out = tmp_path / "loop"
+    assert main(["run", str(f), "--no-meshcat", "--quiet", "--out", str(out)]) == 0
+    rec = json.loads((out / "result.json").read_text())
+    assert rec["complete"] and rec["collisions"] == {"robot_environment": 0, "robot_robot": 0}
+    p = build_problem3d(load_scenario(f), seed=0)
+    centres = [np.mean(np.reshape(v.region.box, (2, 3)), axis=0) for v in p.viewers]
+    near = [sum(np.linalg.norm(np.array(s["xyz"][:2]) - c[:2]) < 5.0 for s in rec["sensors"]) for c in centres]
+    assert min(near) >= 1, near
+    explored = {e["viewer"] for e in rec["events"] if e["event"] == "explore"}
+    assert explored == {"pallet_stack", "pallet_jack"}
+    # each viewer weighs half of eq. (9): a fleet that served one viewer only would be at 0.5 or more
+    assert rec["npde_out_of_sample"] < 0.4

@@ -51,6 +51,7 @@ class Exploration:
                 break
             goal = self.goal(t, p_WV, z_V, yaw, ahead)
             self.events.append({"t": round(self.world.t, 2), "event": "explore", "robot": explorer.name,
+                                "viewer": viewer.name,
                                 "goal": None if goal is None else [round(float(v), 3) for v in goal]})
             if goal is not None:
                 where = f"{viewer.name}'s position" if ahead == 0 else f"{ahead:.1f} m along {viewer.name}'s axis"
