@@ -1,5 +1,7 @@
 """`make bench`: speed figures (not tests). Prints evaluations per second with and without the cache of
-representatives' densities, their ratio, and the wall time of one Table I CC run per density.
+representatives' densities, their ratio, the evaluator's paths beside the ray-casting limit, one known-map
+museum run, one closed-loop museum and building run each (with where the time went), the building's bound,
+and the wall time of one Table I CC run per density.
 
 Usage: python bench/run.py [--quick]
 """
@@ -155,19 +157,21 @@ def bench_museum_run(seed: int = 0) -> None:
           f"NPDE {r.npde:.4f}, {len(r.sensors)} robots, {r.evaluations} evaluations")
 
 
-def bench_mission(seed: int = 0) -> None:
-    """One closed-loop museum run (issue 4: goal <= 10 min on this machine), with where the time went."""
+def bench_mission(name: str = "museum", goal_s: float = 600.0, seed: int = 0) -> None:
+    """One closed-loop run (unknown map) with where the time went: the museum (issue 4's goal, <= 10 min on this
+    machine) and the building (issue 16's, <= 5 min)."""
     from twin.mission import Mission
     from twin.pipeline3d import build_problem3d
     t0 = time.perf_counter()
-    problem = build_problem3d(load_scenario(ROOT / "scenarios" / "museum.yaml"), seed=seed)
+    problem = build_problem3d(load_scenario(ROOT / "scenarios" / f"{name}.yaml"), seed=seed)
     t1 = time.perf_counter()
     rec = Mission(problem, seed=seed).run()
     wall = time.perf_counter() - t1
     split = rec["timings_s"]
     other = wall - sum(split.values())
-    print(f"one museum mission (unknown map), seed {seed}: build {t1 - t0:.1f} s + mission {wall:.1f} s wall "
-          f"(goal <= 600 s), {rec['sim_time_s']:.0f} s simulated, NPDE {rec['npde']:.4f} (true geometry), "
+    print(f"one {name} mission (unknown map), seed {seed}: build {t1 - t0:.1f} s + mission {wall:.1f} s wall "
+          f"(goal <= {goal_s:.0f} s), {rec['sim_time_s']:.0f} s simulated, NPDE {rec['npde']:.4f} in sample, "
+          f"{rec['npde_out_of_sample']:.4f} out of sample (true geometry), {len(rec['rounds'])} rounds, "
           f"collisions {sum(rec['collisions'].values())}")
     print("  split: " + ", ".join(f"{k} {v:.1f} s ({100 * v / wall:.0f} %)" for k, v in split.items())
           + f", other {other:.1f} s")
@@ -201,7 +205,8 @@ def main() -> None:
     bench_3d_backends()
     if not args.quick:
         bench_museum_run()
-        bench_mission()
+        bench_mission("museum", 600.0)
+        bench_mission("building", 300.0)
         bench_bound()
         bench_table1_runs()
 
