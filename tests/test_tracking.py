@@ -1,12 +1,13 @@
-"""The simulated fleet (motion/tracking.py): computed-torque tracking on the twin's plant, within the limits."""
+"""The simulated fleet (motion/tracking.py, plant/fleet_control.py): computed-torque tracking on the twin's plant, within the limits."""
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from twin.motion.tracking import KP, KD, RobotJoints, SimulatedFleet, computed_acceleration, speed_limited
+from twin.motion.tracking import SimulatedFleet
 from twin.motion.trajectory import trapezoid_trajectory
 from twin.plant.diagram import build_twin
+from twin.plant.fleet_control import KD, KP, RobotJoints, computed_acceleration, speed_limited
 from twin.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]

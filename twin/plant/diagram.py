@@ -25,10 +25,11 @@ from ..placement.camera import Camera
 from ..scenario import camera_from_spec
 from ..typed_yaml import ConfigError
 from .bodies import MODELS_DIR, ROBOT_RADIUS
+from .fleet_control import FleetController, tracking_limits
 RENDERER = "twin_vtk"
 # Drake's camera frame C (+z forward, +x right, +y down) in a robot body frame B (+x forward, +z up).
 R_BC_LEVEL = RotationMatrix(np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]]))
-# The plant's discrete step: 100 Hz, ten times the robots' loop bandwidth (motion/tracking.py, OMEGA)
+# The plant's discrete step: 100 Hz, ten times the robots' loop bandwidth (plant/fleet_control.py, OMEGA)
 PLANT_TIME_STEP = 0.01  # s
 # Meshcat's publish period while a Simulator advances (the recording, replay.html, keeps each publish)
 PUBLISH_PERIOD = 0.1  # s
@@ -93,7 +94,7 @@ class Twin:
     environment_instances: list = field(default_factory=list)
     meshcat: object = None
     visualizer: object = None  # the MeshcatVisualizer, when built with Meshcat (its recordings: replay.html)
-    controller: object = None  # the fleet's FleetController (motion/tracking.py)
+    controller: object = None  # the fleet's FleetController (plant/fleet_control.py)
 
     def robot(self, name: str) -> Robot:
         return next(r for r in self.robots if r.name == name)
@@ -245,7 +246,6 @@ def build_twin(scenario, *, meshcat=None, file=None, sensor_max_width: int | Non
     plant.Finalize()
     # 4. the fleet's controller, on the plant's state; the robots pass through geometry (no contact forces):
     # the exact collision check (plant/clearance.py) counts what a real robot would have hit
-    from ..motion.tracking import FleetController, tracking_limits
     kinds = {name: spec.type for name, spec, _ in bodies}
     controller = builder.AddSystem(FleetController(plant, list(kinds.items()), tracking_limits(scenario.mission, kinds)))
     controller.set_name("fleet_controller")
