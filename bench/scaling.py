@@ -9,7 +9,8 @@
 Each row: wall time of `run_placement3d` (CC, the swap and the polish), evaluations, robots, NPDE in sample and
 on 5x as many fresh samples.
 
-    python bench/scaling.py [robots|samples|triangles ...] [--robots 4 8 16 32] [--seed 0]
+    python bench/scaling.py [robots|samples|triangles ...] [--robots 4 8 16 32] [--seeds 0 1 2 3]
+        [--scenario-text "{optimiser: {rest: false}}"]
 """
 from __future__ import annotations
 
@@ -86,24 +87,39 @@ def report(what: str, xs, rows) -> None:
           f"{slope(xs[-2:], evaluations[-2:]):.2f}", flush=True)
 
 
-def robots(counts, seed: int) -> None:
+def over_seeds(what: str, xs, runs) -> None:
+    """Several seeds: per x the median wall time, evaluations and out-of-sample NPDE (and the worst NPDE), and
+    the exponents of the medians."""
+    at = [[rows[i] for rows in runs] for i in range(len(xs))]  # per x: (wall, result, oos) of each seed
+    walls = [float(np.median([w for w, _, _ in runs_x])) for runs_x in at]
+    evaluations = [float(np.median([r.evaluations for _, r, _ in runs_x])) for runs_x in at]
+    oos = [float(np.median([o for _, _, o in runs_x])) for runs_x in at]
+    for i, x in enumerate(xs):
+        worst = max(o for _, _, o in at[i])
+        print(f"{what} {x:>9,}, median of {len(runs)} seeds: {walls[i]:7.1f} s wall, {evaluations[i]:9.0f} "
+              f"evaluations, NPDE out of sample {oos[i]:.4f} (worst {worst:.4f})", flush=True)
+    print(f"{what}, medians: fitted exponents, wall time {slope(xs, walls):.2f}, evaluations "
+          f"{slope(xs, evaluations):.2f}", flush=True)
+
+
+def robots(counts, seed: int):
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for n in counts:
             path = Path(tmp) / f"gallery_{n}.yaml"
             path.write_text(yaml.safe_dump(gallery(n // 4)))
             rows.append(timed_run(build_problem3d(load_scenario(path, override_text=overrides()), seed=seed), seed))
-    report("robots", list(counts), rows)
+    return list(counts), rows
 
 
-def samples(ms, seed: int) -> None:
+def samples(ms, seed: int):
     rows = [timed_run(build_problem3d(load_scenario(ROOT / "scenarios" / "museum.yaml",
                                                     override_text=overrides({"region": {"samples": m}})),
                                       seed=seed), seed) for m in ms]
-    report("samples", list(ms), rows)
+    return list(ms), rows
 
 
-def triangles(targets, seed: int) -> None:
+def triangles(targets, seed: int):
     from scenes import assembled
     from twin.placement.cost import NPDEEvaluator
     from twin.placement.visibility import EmbreeVisibility
@@ -116,7 +132,7 @@ def triangles(targets, seed: int) -> None:
                            visibility=EmbreeVisibility(V, F, region.points_W, region.normals_W))
         counts.append(len(F))
         rows.append(timed_run(dataclasses.replace(base, evaluator=ev), seed))
-    report("triangles", counts, rows)
+    return counts, rows
 
 
 if __name__ == "__main__":
@@ -125,10 +141,18 @@ if __name__ == "__main__":
     ap.add_argument("--robots", type=int, nargs="+", default=[4, 8, 16, 32])
     ap.add_argument("--samples", type=int, nargs="+", default=[1000, 2000, 4000, 8000, 16000])
     ap.add_argument("--triangles", type=int, nargs="+", default=[20_000, 80_000, 300_000, 1_400_000])
-    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0], help="several: also the medians over them")
     ap.add_argument("--scenario-text", default="", help="YAML merged on every scenario, e.g. an optimiser setting")
     args = ap.parse_args()
     OVERRIDE = args.scenario_text
     for which in args.which:
-        {"robots": lambda: robots(args.robots, args.seed), "samples": lambda: samples(args.samples, args.seed),
-         "triangles": lambda: triangles(args.triangles, args.seed)}[which]()
+        axis = {"robots": (robots, args.robots), "samples": (samples, args.samples),
+                "triangles": (triangles, args.triangles)}[which]
+        runs = []
+        for seed in args.seeds:
+            xs, rows = axis[0](axis[1], seed)
+            print(f"seed {seed}:", flush=True)
+            report(which, xs, rows)
+            runs.append(rows)
+        if len(runs) > 1:
+            over_seeds(which, xs, runs)
