@@ -20,7 +20,7 @@ from pydrake.multibody.tree import PrismaticJoint, SpatialInertia, UnitInertia
 from pydrake.planning import RobotDiagramBuilder, SceneGraphCollisionChecker
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from twin.motion.planner import MapWorld  # noqa: E402
+from twin.motion.collision import MapWorld  # noqa: E402
 
 QUERIES = 2000
 

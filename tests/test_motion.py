@@ -7,9 +7,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from twin.motion.collision import MapWorld, close_voxels, drop_isolated_voxels, merge_voxels, voxel_boxes
 from twin.motion.deconflict import min_separation, prioritised_schedule, robot_distance
-from twin.motion.planner import (MapWorld, PlanningStats, close_voxels, drop_isolated_voxels, merge_voxels,
-                                 plan_path, voxel_boxes)
+from twin.motion.planner import PlanningStats, plan_path
 from twin.motion.trajectory import braking_trajectory, trapezoid_trajectory, wrap_angle
 from twin.plant.bodies import ROBOT_RADIUS
 
@@ -436,7 +436,7 @@ def test_the_map_check_is_exact_for_a_drone_and_a_ground_robot_against_voxels():
     """The planning world's check, against analytic distances: a drone's sphere (r + clearance) touches a voxel
     cube when the point-to-box distance is below that; a ground robot's grown cylinder, when the voxel's z range
     meets the cylinder's and the circle meets the voxel's square. 1 mm either side of the boundary is left out."""
-    from twin.motion.planner import AERIAL_RADIUS, GROUND_HEIGHT, GROUND_RADIUS
+    from twin.motion.collision import AERIAL_RADIUS, GROUND_HEIGHT, GROUND_RADIUS
     rng = np.random.default_rng(4)
     res, pad = 0.1, 0.12  # the grown cylinder's top (0.62 m) off the voxel grid: no face-to-face contact
     centres = (np.floor(rng.uniform([-1, -1, 0.1], [1, 1, 1.5], (40, 3)) / res) + 0.5) * res

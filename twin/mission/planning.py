@@ -11,8 +11,9 @@ import time
 
 import numpy as np
 
+from ..motion.collision import MapWorld
 from ..motion.deconflict import prioritised_schedule, robot_distances
-from ..motion.planner import MapWorld, plan_path
+from ..motion.planner import plan_path
 from ..motion.trajectory import trapezoid_trajectory
 from .world import FleetRobot
 
