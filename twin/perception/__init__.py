@@ -6,8 +6,10 @@
 - `cloud`: `depth_to_points_C` (pinhole back-projection in Drake's camera frame), `points_to_world`,
   `voxel_downsample`, and their composition `depth_image_to_cloud_W` (optionally noising only the pixels it
   uses).
-- `octomap_map`: `OccupancyMap`, an octomap-python OcTree with ray insertion of clouds, voxel sets at the map's
-  resolution, per-point state, exposed voxel faces as triangles for ray casting, PCA surface normals, .bt files.
+- `octomap_map`: `OccupancyMap`, an octomap-python OcTree with ray insertion of clouds, the beam end points'
+  moments per voxel, voxel sets at the map's resolution, per-point state, .bt files.
+- `map_surface`: `MapSurface`, mixed into `OccupancyMap`: exposed voxel faces as triangles for ray casting,
+  samples on the planes the end points show, surface normals. `voxel_keys`: packed integer voxel keys.
 - `lidar`: `planar_scan_W`, the ground robots' planar laser range finder (ray cast against the true scene).
 - `quality`: `voxelise_triangles` of the true geometry and `map_quality` (precision / recall of the map).
 """

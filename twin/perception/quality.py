@@ -4,7 +4,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .octomap_map import OccupancyMap, contains, pack_keys, unpack_codes
+from .octomap_map import OccupancyMap
+from .voxel_keys import contains, pack_keys, unpack_codes
 
 
 def barycentric_grid(n: int) -> np.ndarray:
