@@ -23,7 +23,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from twin.executor import LocalExecutor  # noqa: E402
-from twin.experiments import Job3D, run_jobs  # noqa: E402
+from twin.experiments import run_jobs  # noqa: E402
+from twin.experiments3d import Job3D  # noqa: E402
 
 # 30 runs without faults, the building's fewest (each takes longest), and 10 with faults
 SOAK = {"museum": 9, "car_door_room": 8, "warehouse": 8, "building": 5}

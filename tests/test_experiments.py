@@ -66,7 +66,7 @@ def test_fig3_writes_distributions_and_median_layouts(tmp_path):
 
 
 def test_table1_markdown_says_glob_is_lower_where_it_measured_so():
-    from twin.experiments import cc_vs_glob, table1_markdown
+    from twin.experiments2d import cc_vs_glob, table1_markdown
 
     def run(seed, npde, sensors):
         return {"job": {"seed": seed}, "npde_out_of_sample": npde, "sensors": [{}] * sensors}

@@ -7,7 +7,8 @@ from pathlib import Path
 import numpy as np
 
 from twin.cli import main
-from twin.experiments import Job3D, Shipped, run_job3d, run_shipped
+from twin.experiments import Shipped, run_shipped
+from twin.experiments3d import Job3D, run_job3d
 from twin.shipping import pack_scenario
 
 from test_init import SLAB, raised_room

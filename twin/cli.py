@@ -213,7 +213,7 @@ def _executor(args):
 
 
 def cmd_experiment(args) -> int:
-    from .experiments import experiment_fig3, experiment_table1
+    from .experiments2d import experiment_fig3, experiment_table1
     if args.which == "suite":
         return cmd_suite(args)
     if args.which in ("table2", "table3") and args.scenario == "scenarios/polygon2d.yaml":
@@ -228,7 +228,7 @@ def cmd_experiment(args) -> int:
     executor = _executor(args)
     out = Path(args.out)
     if args.which in ("table2", "table3"):
-        from .experiments import experiment_table3d
+        from .experiments3d import experiment_table3d
         experiment_table3d(args.scenario, repeats=args.repeats, out=out, seed=args.seed, executor=executor,
                            quiet=args.quiet, overrides=overrides, glob_repeats=args.glob_repeats,
                            unknown_repeats=args.unknown_repeats, bound_candidates=args.bound_candidates)

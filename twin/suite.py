@@ -3,7 +3,7 @@
 A change to the optimiser is judged on the whole suite, never on one scene (the habit of COCO/BBOB). Per scene the
 suite reports what a user gets: the median and worst out-of-sample NPDE, the fleet's bound over real footprints
 (`pipeline3d.fleet_bound`: the larger of the no-overlap and max-fusion bounds, the CC layouts' poses among its candidates) and the ratio to it, the
-failures, and the cost (densities evaluated, wall time). Runs are `experiments.Job3D`s on the executor
+failures, and the cost (densities evaluated, wall time). Runs are `experiments3d.Job3D`s on the executor
 interface, written one file each as they finish, so an interrupted suite resumes.
 """
 from __future__ import annotations
@@ -16,7 +16,8 @@ from pathlib import Path
 import numpy as np
 
 from .executor import Executor, LocalExecutor
-from .experiments import Job3D, run_job3d, run_jobs
+from .experiments import run_jobs
+from .experiments3d import Job3D, run_job3d
 from .pipeline import write_json
 from .scenario import Scenario3d, load_scenario
 from .typed_yaml import ConfigError

@@ -349,7 +349,7 @@ class CooperativeCMA:
             self.best_npde = score_layout(evaluator, self.best_layout)
             self._best_key = self._key_of(self.best_npde, [s.as_sensor() for s in self.best_layout])
 
-    def remove_species_of(self, sensor_type: SensorType, keep: int) -> list[Species]:
+    def remove_species_of(self, sensor_type: SensorType, keep: int) -> None:
         """Keep at most `keep` species of a type (a robot of it failed): the least contributing ones go."""
         mine = [sp for sp in self.population if sp.type is sensor_type]
         contrib = self.contributions()
@@ -357,7 +357,6 @@ class CooperativeCMA:
         for sp in gone:
             self._remove_species(sp)
             self.events.append((self.iteration, "remove", len(self.population), self.network_npde()))
-        return gone
 
     def forget_incumbent(self) -> None:
         """The best layout can no longer be had (a robot failed, a goal proved unreachable): CC looks for a new
