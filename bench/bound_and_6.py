@@ -19,7 +19,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from twin.pipeline3d import KeepApart, build_problem3d, layout_from_record, out_of_sample_npde3d  # noqa: E402
+from twin.outputs3d import layout_from_record  # noqa: E402
+from twin.pipeline3d import KeepApart, build_problem3d, out_of_sample_npde3d  # noqa: E402
 from twin.placement.bounds import CandidateProgramme  # noqa: E402
 from twin.placement.result import PlacedSensor, score_layout  # noqa: E402
 from twin.placement.swap import swapped_layout  # noqa: E402

@@ -384,7 +384,7 @@ def test_the_building_polish_improves_cc_and_keeps_robots_free_and_apart():
     assert close_pairs([s.sensor_type for s in r.sensors], [s.params for s in r.sensors], KeepApart(scenario)) == 0
     # the no-overlap bound, with this layout among its candidates, is positive here (the museum's is 0) and
     # below both this layout and the programme's own choice
-    from twin.pipeline3d import fleet_bound
+    from twin.bounds3d import fleet_bound
     b = fleet_bound(problem, candidates=200, seed=0, layouts=[r.sensors], time_limit=30)
     assert 0.05 < b["lp_bound_npde"] <= b["bound_npde"] + 1e-9 <= r.npde + 1e-9
     assert b["bound_npde"] == max(b["no_overlap_bound_npde"], b["max_fusion_bound_npde"])  # f_c = max: both

@@ -13,7 +13,7 @@ def report(problem, *, bound_candidates: int = 500, free_space=None) -> list[str
     the floor, the fleet's bound (over `bound_candidates` poses per robot type; 0: skipped) against the target,
     and the free-space PNG when `free_space` names one."""
     from .free_space import floor_advice, scene_floor
-    from .pipeline3d import fleet_bound
+    from .bounds3d import fleet_bound
     from .scenario import scenario_summary, viewer_keys
     p, scenario = problem, problem.scenario
     lines = [f"ok: {scenario_summary(scenario)}; diagram built, {len(p.F)} triangles, {p.region.size} samples"]

@@ -127,7 +127,8 @@ def cmd_run3d(args, scenario) -> int:
     if args.map != "known":
         return cmd_mission(args, scenario)
     from .pipeline import summary_npde
-    from .pipeline3d import build_problem3d, live_updates, run_placement3d, write_outputs3d
+    from .outputs3d import live_updates, write_outputs3d
+    from .pipeline3d import build_problem3d, run_placement3d
     from .plant.view import TwinView
     seed = scenario.seed if args.seed is None else args.seed
     meshcat = _start_meshcat(args.meshcat, args.meshcat_port)
@@ -175,7 +176,8 @@ def cmd_evaluate(args) -> int:
     from .scenario import Scenario3d
     scenario = _scenario(args)
     if isinstance(scenario, Scenario3d):
-        from .pipeline3d import build_problem3d, evaluate_layout3d, load_layout3d
+        from .outputs3d import evaluate_layout3d, load_layout3d
+        from .pipeline3d import build_problem3d
         from .plant.view import TwinView
         meshcat = _start_meshcat(False, 0)
         seed = scenario.seed if args.seed is None else args.seed

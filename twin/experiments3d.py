@@ -36,7 +36,8 @@ class Job3D:
 
 
 def run_job3d(job: Job3D) -> dict:
-    from .pipeline3d import build_problem3d, result_record3d, run_placement3d
+    from .outputs3d import result_record3d
+    from .pipeline3d import build_problem3d, run_placement3d
     scenario = load_scenario(job.scenario, override_text=job.overrides or None)
     problem = build_problem3d(scenario, seed=job.seed)
     if job.algorithm == "unknown":
@@ -69,7 +70,9 @@ def experiment_table3d(scenario: str, *, repeats: int, out: Path, seed: int = 0,
     jobs += [Job3D(scenario, "glob", seed + r, overrides)
              for r in range(repeats if glob_repeats is None else max(0, glob_repeats))]
     jobs += [Job3D(scenario, "unknown", seed + r, overrides) for r in range(unknown_repeats)]
-    from .pipeline3d import build_problem3d, fleet_bound, fleet_limit, layout_from_record, out_of_sample_npde3d
+    from .bounds3d import fleet_bound, fleet_limit
+    from .outputs3d import layout_from_record
+    from .pipeline3d import build_problem3d, out_of_sample_npde3d
     built = []
 
     def twin_problem():  # one twin (the scenario's geometry) for the limits and any re-scoring, built once

@@ -1,27 +1,25 @@
-"""3D scenarios (Sec. VI-B), known environment: scenario -> Drake twin -> region -> CC -> run folder.
+"""3D scenarios (Sec. VI-B), known environment: scenario -> Drake twin -> region -> CC -> layout.
 
+The run folder made of that layout is `outputs3d`'s; the fleet's limit on the problem is `bounds3d`'s.
 The environment the optimiser sees is the true geometry exported from the SceneGraph (`--map known`);
 visibility is one of two backends over that same geometry: Embree rays (default) or Drake's RenderDepthImage.
 """
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
-from scipy.optimize import linear_sum_assignment
 
 from .pipeline import (IN_SAMPLE, OUT_OF_SAMPLE, OUT_OF_SAMPLE_FACTOR, VALIDATION, OutOfSample, cc_config, combination_of,
-                       layout_entries, npde_on, params_from_entry, refined, stop_criteria, write_json)
+                       npde_on, refined, stop_criteria)
 from .placement.camera import Camera, as_matrix
 from .placement.cc import CooperativeCMA
-from .placement.cost import NPDEEvaluator, Region, merged_regions, satisfies_contribution_constraint
+from .placement.cost import NPDEEvaluator, Region, merged_regions
 from .placement.glob import run_glob
 from .placement.region3d import RegionError, region3d
-from .placement.result import PlacedSensor, PlacementResult, score_layout
+from .placement.result import PlacedSensor, PlacementResult
 from .placement.species import RobotCamera
 from .placement.visibility import DepthImageVisibility, EmbreeVisibility, ray_scene
 from .plant.bodies import ROBOT_RADIUS
@@ -291,181 +289,3 @@ def robots_of(problem: "Problem3D", t: RobotCamera) -> list:
 def robot_start(problem: "Problem3D", robot) -> np.ndarray | None:
     j = [r for r in problem.twin.robots if r.spec is robot.spec].index(robot)
     return start_params(robot.spec, j) if robot.spec.starts else None
-
-
-def assign_robots(problem: Problem3D, sensors: list[PlacedSensor]) -> list[tuple[str, PlacedSensor]]:
-    """Which robot takes which pose: within each type, the assignment of least total travel from the starts
-    (scipy's linear_sum_assignment; robots without a start count as being at their type's box centre)."""
-    out = []
-    for t in problem.types:
-        robots = robots_of(problem, t)
-        poses = [s for s in sensors if s.sensor_type is t]
-        if not poses:
-            continue
-        centre = (t.lower + t.upper)[:2] / 2
-        starts = [robot_start(problem, r) for r in robots]
-        cost = np.array([[np.linalg.norm((st[:2] if st is not None else centre) - p.params[:2]) for p in poses]
-                         for st in starts])
-        rows, cols = linear_sum_assignment(cost)
-        out += [(robots[i].name, poses[j]) for i, j in zip(rows, cols)]
-    return out
-
-
-def robot_poses(problem: Problem3D, assigned: dict) -> dict:
-    """Every robot's parameters: its placed pose, or its start (robots the layout does not use stay there)."""
-    return {r.name: assigned[r.name].params if r.name in assigned else robot_start(problem, r)
-            for r in problem.twin.robots}
-
-
-def result_record3d(problem: Problem3D, result: PlacementResult) -> dict:
-    """A known-map run's result.json record: the result, its robots by name, the out-of-sample NPDE (`npde` is
-    the in-sample one) and the region's figures."""
-    rec = result.to_json()
-    assigned = dict(assign_robots(problem, result.sensors))
-    rec["sensors"] = [s.to_json(name) for name, s in sorted(assigned.items())]
-    rec.update(out_of_sample_npde3d(problem, result.sensors).to_json())
-    rec.update({"scenario": problem.scenario.name, "map": "known", "visibility": problem.backend,
-                "samples": problem.region.size, "required_density_mean": float(np.mean(problem.region.required))})
-    return rec
-
-
-def write_outputs3d(problem: Problem3D, result: PlacementResult, out: Path, *, view=None) -> dict:
-    """result.json, coverage.png (Fig. 6 colours on the virtual camera's view), views/<robot>.png (Fig. 9),
-    and, given a TwinView, scene.html (Meshcat's static page of the final state)."""
-    rec = result_record3d(problem, result)
-    assigned = dict(assign_robots(problem, result.sensors))
-    write_json(out / "result.json", rec)
-    write_pictures(problem, result.sensors, assigned, result.npde, out, view=view, robots_in_coverage=False)
-    return rec
-
-
-def write_pictures(problem: Problem3D, sensors, assigned: dict, npde_value: float, out: Path, *, view,
-                    robots_in_coverage: bool, poses: dict | None = None) -> None:
-    """coverage.png, views/<robot>.png for the robots in `assigned` and, given a TwinView, scene.html.
-    `poses`: every robot's parameters (default: the assigned pose, else the start)."""
-    from .figures3d import coverage_png, page_camera, robot_views
-    poses = poses or robot_poses(problem, assigned)
-    coverage_png(out / "coverage.png", problem, sensors, poses=poses if robots_in_coverage else None)
-    robot_views(out / "views", problem, poses, only=set(assigned))
-    if view is not None:
-        view.update(poses, sensors, npde=npde_value)
-        view.meshcat.SetCameraPose(*page_camera(problem))  # the saved pages open on the region and the fleet
-        (out / "scene.html").write_text(view.meshcat.StaticHtml())
-
-
-def live_updates(problem: Problem3D, view, *, every: int = 5):
-    """An on_iteration callback for CC that redraws the representatives in Meshcat every `every` iterations."""
-    def on_iteration(cc):
-        if cc.iteration % every:
-            return
-        sensors = [PlacedSensor(sp.type, sp.representative) for sp in cc.population]
-        assigned = dict(assign_robots(problem, sensors))
-        view.update(robot_poses(problem, assigned), sensors, npde=cc.network_npde())
-    return on_iteration
-
-
-def load_layout3d(problem: Problem3D, path) -> list[PlacedSensor]:
-    """A 3D layout: `sensors: [{robot: aerial_0, x, y, z, yaw_deg}, ...]` (ground robots: x, y, yaw), or a
-    result.json (its `robot` and `params`). Each robot may appear once."""
-    by_name = {r.name: r for r in problem.twin.robots}
-    out, used = [], set()
-    for i, entry in enumerate(layout_entries(path)):
-        key = f"sensors[{i}]"
-        if not isinstance(entry, dict) or entry.get("robot") not in by_name:
-            raise ConfigError(path, f"{key}.robot", f"must name a robot of the fleet ({', '.join(by_name)})")
-        robot = by_name[entry["robot"]]
-        if robot.name in used:
-            raise ConfigError(path, f"{key}.robot", f"{robot.name} appears twice")
-        used.add(robot.name)
-        t = next(t for t in problem.types if t.spec is robot.spec)
-        placed = PlacedSensor(t, params_from_entry(t, entry, file=path, key=key, extra_keys=("robot",)))
-        placed.robot = robot.name
-        out.append(placed)
-    return out
-
-
-def evaluate_layout3d(problem: Problem3D, sensors: list[PlacedSensor], out: Path, *, view=None) -> dict:
-    """NPDE, contributions and the run pictures for a given installation (`twin evaluate`)."""
-    npde_value = score_layout(problem.evaluator, sensors)
-    assigned = {s.robot: s for s in sensors}
-    rec = {"npde": npde_value, "sensors": [s.to_json(s.robot) for s in sensors], "evaluations": len(sensors),
-           "wall_time_s": 0.0, "history": [], "seed": None, "scenario": problem.scenario.name, "map": "known",
-           "visibility": problem.backend, "samples": problem.region.size,
-           **out_of_sample_npde3d(problem, sensors).to_json(),
-           "collision_free": {s.robot: bool(s.sensor_type.feasible(s.params)) for s in sensors}}
-    write_json(out / "result.json", rec)
-    write_pictures(problem, sensors, assigned, npde_value, out, view=view, robots_in_coverage=True)
-    return rec
-
-
-def fleet_limit(problem: Problem3D, *, seed: int = 0, restarts: int = 3) -> dict:
-    """The physical limit of the fleet: the NPDE it would reach if every robot covered as much of the region as
-    the best single robot of its type can, without overlap: max(0, 1 - Σ_type count x c_type), with c_type the
-    best single-robot coverage 1 - NPDE found by CC with one species of that type (`restarts` seeds)."""
-    from .placement.cc import CCConfig
-    from .placement.stop import StopCriteria
-    best = {}
-    for t in problem.types:
-        covers = []
-        for k in range(restarts):
-            cfg = CCConfig(n_initial=1, fixed_n=True, stop=StopCriteria(patience=40))
-            cc = CooperativeCMA(problem.evaluator, [t], cfg, seed=seed + k,
-                                initial_params=[(t, t.sample_initial(np.random.default_rng([seed, k])))])
-            covers.append(1.0 - cc.run().npde)
-        best[t.name] = max(covers)
-    total = sum(best[t.name] * t.max_count for t in problem.types)
-    return {"single_robot_coverage": best, "limit_npde": max(0.0, 1.0 - total)}
-
-
-def layout_from_record(problem: Problem3D, record: dict) -> list[PlacedSensor]:
-    """The sensors of a result.json record (`sensor_type` and `params` of each) as PlacedSensors."""
-    by_name = {t.name: t for t in problem.types}
-    return [PlacedSensor(by_name[s["sensor_type"]], np.array(list(s["params"].values()), float))
-            for s in record["sensors"]]
-
-
-def fleet_bound(problem: Problem3D, *, candidates: int = 1000, seed: int = 0, layouts=(), integer: bool = True,
-                time_limit: float = 120.0, spread: float = 0.0) -> dict:
-    """Sec. VI-B's physical limit over the fleet's real footprints: a lower bound on the NPDE of every layout of
-    `candidates` poses per robot type (`candidate_poses`) whose robots keep apart (`KeepApart.conflict_groups`;
-    close pairs the groups miss are allowed, so the bound only gets lower). The poses of `layouts` (lists of
-    PlacedSensor, e.g. CC's results) join the candidates, so the bound is below each of those layouts on this
-    region. It bounds layouts made of these candidates, not every pose: the richer the candidates, the closer it
-    is to the true limit (`spread`, rad: the aimed ones look from up to that far off their sample's normal).
-
-    Two bounds, the larger reported: `placement.bounds.no_overlap_bound` (overlapping footprints add up; valid for
-    any f_c) and, when f_c = max (eq. 8), `max_fusion_bound` (a sample counts its best robot only). Neither has
-    constraint (6): where the best layout found breaks (6) (`layout_meets_6` false: one of its robots contributes
-    less than T_c), a layout that meets (6), as CC's, may not reach the bound.
-
-    Returns `bound_npde`, `no_overlap_bound_npde`, `max_fusion_bound_npde` (None under a p-norm), `lp_bound_npde`
-    (the no-overlap relaxation, for comparison), `layout` and `layout_npde` (the best of the programmes' own
-    layouts, by eq. 9 with the scenario's f_c), `layout_apart`, `layout_meets_6`, `optimal` (that layout
-    reaches the bound to 1e-3: the bound is the optimum over these candidates) and the candidates' counts."""
-    from .placement.bounds import CandidateProgramme
-    from .placement.apart import close_pairs
-    apart = KeepApart(problem.scenario)
-    pool = [(s.sensor_type, s.params) for layout in layouts for s in layout]
-    programme = CandidateProgramme(problem.evaluator, problem.types, np.random.default_rng([seed, 11]), candidates,
-                                   pool, apart, spread=spread)
-    lp = programme.solve(integer=False)
-    solved = [programme.solve(integer=True, time_limit=time_limit) if integer else lp]
-    if math.isinf(problem.evaluator.combination.p):
-        solved.append(programme.solve_max_fusion())
-    layouts_found = [[PlacedSensor(t, q) for t, q in out["chosen"]] for out in solved]
-    # scoring a layout sets its robots' contributions (eq. 11), which (6) below reads
-    scores = [score_layout(problem.evaluator, layout) if layout else 1.0 for layout in layouts_found]
-    best = int(np.argmin(scores))
-    layout, chosen = layouts_found[best], solved[best]["chosen"]
-    bound = max(out["bound"] for out in solved)
-    o = problem.scenario.optimiser
-    t_c = o.contribution_factor / max(1, len(layout))
-    return {"bound_npde": bound, "no_overlap_bound_npde": solved[0]["bound"],
-            "max_fusion_bound_npde": solved[1]["bound"] if len(solved) > 1 else None,
-            "lp_bound_npde": lp["bound"], "optimal": scores[best] - bound <= 1e-3,
-            "layout_npde": scores[best],
-            "layout_meets_6": None if o.fixed_n else  # a fixed n has no (6)
-            satisfies_contribution_constraint([s.contribution for s in layout], t_c),
-            "layout_apart": close_pairs([t for t, _ in chosen], [q for _, q in chosen], apart) == 0,
-            "layout": [(t.name, [round(float(v), 4) for v in q]) for t, q in chosen],
-            "candidates": len(programme.poses), "keep_apart_groups": len(programme.groups)}

@@ -2,7 +2,7 @@
 
 A change to the optimiser is judged on the whole suite, never on one scene (the habit of COCO/BBOB). Per scene the
 suite reports what a user gets: the median and worst out-of-sample NPDE, the fleet's bound over real footprints
-(`pipeline3d.fleet_bound`: the larger of the no-overlap and max-fusion bounds, the CC layouts' poses among its candidates) and the ratio to it, the
+(`bounds3d.fleet_bound`: the larger of the no-overlap and max-fusion bounds, the CC layouts' poses among its candidates) and the ratio to it, the
 failures, and the cost (densities evaluated, wall time). Runs are `experiments3d.Job3D`s on the executor
 interface, written one file each as they finish, so an interrupted suite resumes.
 """
@@ -64,7 +64,9 @@ def suite_scenarios(folder: Path) -> tuple[list[tuple[str, Path]], list[Path]]:
 def scene_bound(path: Path, records: list[dict], *, out: Path, overrides: str, candidates: int) -> dict:
     """`fleet_bound` on the scenario's seed-0 samples with the runs' layouts among the candidates; kept in
     out/<scene>_bound.json for the same runs, so a resumed suite does not solve the programme again."""
-    from .pipeline3d import build_problem3d, fleet_bound, layout_from_record
+    from .bounds3d import fleet_bound
+    from .outputs3d import layout_from_record
+    from .pipeline3d import build_problem3d
     keys = sorted(r["job_key"] for r in records)  # a key holds the overrides' digest
     poses = [[s["params"] for s in r["sensors"]] for r in sorted(records, key=lambda r: r["job_key"])]
     cache = out / f"{records[0]['scenario']}_bound.json"

@@ -49,7 +49,7 @@ def write_mission_outputs(mission, out) -> dict:
     """result.json, map.bt, coverage.png and views/ (on the true geometry, the robots where they stand),
     scene.html (the final state) and replay.html (the whole mission), keeping whatever is already written."""
     from ..pipeline import write_json
-    from ..pipeline3d import write_pictures
+    from ..outputs3d import write_pictures
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     rec = mission.record()

@@ -13,7 +13,7 @@ poses, 1 - NPDE <= the optimum of the programme
 with a_ki = min(1, d(s_k, i) / d(s_v, i)) the score candidate k alone gives sample i. A layout's binary x is
 feasible, so the optimum (or, stopped early, the solver's dual bound) bounds its NPDE from below: the NPDE the
 fleet would reach if its real footprints (occlusion and all) did not overlap. It is a bound for layouts made of
-the candidates; `pipeline3d.fleet_bound` chooses them.
+the candidates; `bounds3d.fleet_bound` chooses them.
 
 With f_c = max (eq. 8) a sample takes its best sensor's score, so the exact programme assigns each sample to one
 sensor (y_ki, Σ_k y_ki <= 1, y_ki <= x_k) and overlaps no longer add up. `max_fusion_bound` bounds it through
