@@ -30,7 +30,7 @@ def screenshot(html: Path, png: Path) -> np.ndarray:
 
 
 def test_scene_html_opens_on_the_region_and_its_samples_are_on_screen(tmp_path):
-    from twin.cli import _start_meshcat
+    from twin.commands import _start_meshcat
     from twin.outputs3d import write_pictures
     from twin.pipeline3d import build_problem3d
     from twin.placement.result import PlacedSensor
