@@ -39,6 +39,17 @@ def _warn(rec: dict, scenario) -> None:
         print(line, file=sys.stderr, flush=True)
 
 
+def _write_2d(problem, result, out: Path, scenario, title: str) -> dict:
+    """A 2D run's result.json and layout.png (its title ends with the out-of-sample NPDE); warns as `_warn`."""
+    from .figures import layout_png
+    from .pipeline import result_record, write_json
+    record = result_record(problem, result)
+    write_json(out / "result.json", record)
+    layout_png(out / "layout.png", problem, result.sensors,
+               title=f"{title} (out of sample {record['npde_out_of_sample']:.4f})")
+    _warn(record, scenario)
+    return record
+
 def cmd_check(args) -> int:
     """Validate completely (every problem at once, `main`), then say what a run can expect (`checks.report`)."""
     from .scenario import Scenario3d, scenario_summary
@@ -136,8 +147,7 @@ def cmd_run3d(args, scenario) -> int:
 
 
 def cmd_run(args) -> int:
-    from .figures import layout_png
-    from .pipeline import build_problem, result_record, run_algorithm, summary_npde, write_json
+    from .pipeline import build_problem, run_algorithm, summary_npde
     from .scenario import Scenario3d
     scenario = _scenario(args)
     if isinstance(scenario, Scenario3d):
@@ -146,12 +156,8 @@ def cmd_run(args) -> int:
     problem = build_problem(scenario, seed=seed)
     result = run_algorithm(problem, algorithm=args.algorithm or scenario.optimiser.algorithm, seed=seed)
     out = Path(args.out)
-    record = result_record(problem, result)
-    write_json(out / "result.json", record)
-    layout_png(out / "layout.png", problem, result.sensors,
-               title=f"{scenario.name} {result.algorithm}: {len(result.sensors)} sensors, NPDE {result.npde:.4f} "
-                     f"(out of sample {record['npde_out_of_sample']:.4f})")
-    _warn(record, scenario)
+    record = _write_2d(problem, result, out, scenario,
+                       f"{scenario.name} {result.algorithm}: {len(result.sensors)} sensors, NPDE {result.npde:.4f}")
     if not args.quiet:
         print(f"{result.algorithm}: {summary_npde(record)} with {len(result.sensors)} sensors "
               f"(lower bound {record['lower_bound_sensors']}), {result.evaluations} evaluations, "
@@ -160,8 +166,7 @@ def cmd_run(args) -> int:
 
 
 def cmd_evaluate(args) -> int:
-    from .figures import layout_png
-    from .pipeline import build_problem, evaluate_layout, load_layout, result_record, summary_npde, write_json
+    from .pipeline import build_problem, evaluate_layout, load_layout, summary_npde
     from .scenario import Scenario3d
     scenario = _scenario(args)
     if isinstance(scenario, Scenario3d):
@@ -181,12 +186,7 @@ def cmd_evaluate(args) -> int:
     result = evaluate_layout(problem, load_layout(problem, args.layout))
     result.seed = seed
     out = Path(args.out)
-    record = result_record(problem, result)
-    write_json(out / "result.json", record)
-    layout_png(out / "layout.png", problem, result.sensors,
-               title=f"{scenario.name}: given layout, NPDE {result.npde:.4f} "
-                     f"(out of sample {record['npde_out_of_sample']:.4f})")
-    _warn(record, scenario)
+    record = _write_2d(problem, result, out, scenario, f"{scenario.name}: given layout, NPDE {result.npde:.4f}")
     print(f"{summary_npde(record)} with {len(result.sensors)} sensors -> {out}/result.json")
     return 0
 
