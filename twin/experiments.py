@@ -153,6 +153,13 @@ def sensors_of(problem, record: dict) -> list[PlacedSensor]:
             for s in record["sensors"]]
 
 
+def median_panel(scenario_path: str, records: list[dict], overrides: str, title) -> tuple:
+    """A layout figure's panel of the median run (`median_record`): its problem, its sensors and `title(record)`."""
+    rec = median_record(records)
+    problem = problem_for(scenario_path, rec, overrides)
+    return problem, sensors_of(problem, rec), title(rec)
+
+
 def problem_for(scenario_path: str, record: dict, overrides: str = ""):
     extra = {"region": {"density": record["density"]}}
     if overrides:

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from .executor import Executor, LocalExecutor
-from .experiments import Job, median_record, problem_for, run_jobs, sensors_of, summarise
+from .experiments import Job, median_panel, run_jobs, summarise
 from .figures import convergence_panels_png, distributions_png, layouts_png
 from .pipeline import write_json
 
@@ -42,11 +42,9 @@ def experiment_fig3(scenario: str, *, repeats: int, out: Path, seed: int = 0, n:
         title=f"{repeats} runs, n = {n}, d = {density / 1e6:g} Mpx/m²")
     panels = []
     for a, rs in by_algo.items():
-        rec = median_record(rs)
-        problem = problem_for(scenario, rec, overrides)
-        panels.append((problem, sensors_of(problem, rec),
-                       f"{a.upper()} median: NPDE {rec['npde_out_of_sample']:.4f} out of sample "
-                       f"({rec['npde']:.4f} in), H {rec['area_per_pixel']:.3g}"))
+        panels.append(median_panel(scenario, rs, overrides, lambda rec: (
+            f"{a.upper()} median: NPDE {rec['npde_out_of_sample']:.4f} out of sample "
+            f"({rec['npde']:.4f} in), H {rec['area_per_pixel']:.3g}")))
     layouts_png(out / "fig2.png", panels)
     return summary
 
@@ -97,11 +95,10 @@ def experiment_table1(scenario: str, *, repeats: int, densities: list[float], ou
     (out / "table1.md").write_text(table1_markdown(table))
     panels = []
     for d in densities:
-        rec = median_record([records[j.key] for j in cc_jobs if j.density == d])
-        problem = problem_for(scenario, rec, overrides)
-        panels.append((problem, sensors_of(problem, rec),
-                       f"CC median, d = {d / 1e6:g} Mpx/m²: {len(rec['sensors'])} sensors, NPDE "
-                       f"{rec['npde_out_of_sample']:.4f} out of sample ({rec['npde']:.4f} in)"))
+        panels.append(median_panel(scenario, [records[j.key] for j in cc_jobs if j.density == d], overrides,
+                                   lambda rec: (f"CC median, d = {d / 1e6:g} Mpx/m²: {len(rec['sensors'])} sensors, "
+                                                f"NPDE {rec['npde_out_of_sample']:.4f} out of sample "
+                                                f"({rec['npde']:.4f} in)")))
     layouts_png(out / "fig4.png", panels)
     return table
 

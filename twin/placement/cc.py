@@ -204,11 +204,14 @@ class CooperativeCMA:
         that can matter start again. A species' candidates differ in eq. (9) only on the samples they see, so a
         change elsewhere cannot move its optimum; nor can one where the sensor meets the required density
         before and after (eq. 7's error is 0 there whatever the others add, f_c being monotone)."""
+        resting = [o for o in self.population if o.resting]
+        if not resting:  # the common case, and always without `rest`: nothing to compute
+            return
         changed = (old != new) & (np.minimum(old, new) < self.evaluator.region.required)
         if not changed.any():
             return
-        for o in self.population:
-            if o.resting and np.any(changed & (self.cache.densities[o.key] > 0)):
+        for o in resting:
+            if np.any(changed & (self.cache.densities[o.key] > 0)):
                 o.resting, o.failed = False, 0
 
     def contributions(self) -> dict[int, float]:
@@ -314,7 +317,7 @@ class CooperativeCMA:
                     self._remove_species(weakest)
                     self.events.append((self.iteration, "trial", len(self.population), current))
                 self._trial_for, self._since_best = self._best_key, -cfg.stop.patience
-            before = list(self.population)
+            existing = list(self.population)  # the species before lines 20-21 add one
             covered = self._key_of(self.network_npde(), self._network())[0] \
                 <= self.tolerance  # on the validation samples too
             added = not (covered or shrink) and self._add_species()
@@ -322,9 +325,9 @@ class CooperativeCMA:
                 self.events.append((self.iteration, "add", len(self.population), current))
                 self._consider(self.network_npde())
             if not (weak or shrink or added):  # nothing changed: every species diversifies, as printed
-                for sp in before:
+                for sp in existing:
                     sp.resting, sp.failed = False, 0
-            for sp in before:  # lines 18-19: diversification, of the species the change touched (awake)
+            for sp in existing:  # lines 18-19: diversification, of the species the change touched (awake)
                 if not sp.resting:
                     sp.es.double_step()
             self._npde_by_iteration[-1] = self.network_npde()
