@@ -120,12 +120,28 @@ def test_plane_is_occupied_space_before_it_free_behind_it_unknown(plane_map):
     assert np.all(free[:, 1] < 2.0) and np.all(plane_map.state(free) == 0)
 
 
+def test_occupied_voxels_from_the_candidates_equal_a_walk_over_every_leaf():
+    """`occupied_keys` asks the tree about the voxels ever hit; a walk over every leaf must give the same set,
+    whatever pruning, clearing by later beams, points on voxel faces (where float32 keys differ) or beyond range."""
+    rng = np.random.default_rng(3)
+    m = OccupancyMap(RES, max_range=3.0)
+    for i in range(6):
+        p = rng.uniform(-2.0, 2.0, (3000, 3))
+        p[:500] = np.round(p[:500] / RES) * RES + rng.choice([-1e-9, 0.0, 1e-9], (500, 3))  # on the faces
+        p[500:600] *= 2.0  # some beyond 3 m: free space only
+        m.insert_cloud(p, rng.uniform(-0.5, 0.5, 3))
+        if i == 3:  # beams through earlier hits clear some of them
+            m.insert_cloud(rng.uniform(-2.5, 2.5, (3000, 3)) * [1, 1, 0.1] + [0, 0, 2.2], np.zeros(3))
+        keys, occupied = m._leaves()
+        assert np.array_equal(m.occupied_keys(), keys[occupied])
+    assert len(m.occupied_keys()) > 1000 and m.stats()["free_voxels"] > 1000
+
+
 def test_voxel_centres_are_at_resolution_even_where_octomap_prunes():
     m = OccupancyMap(RES)
     block = np.mgrid[0:4, 0:4, 0:4].reshape(3, -1).T  # an aligned 4x4x4 block of keys: prunes to one leaf
     for _ in range(10):  # up to the clamping threshold, where all children are equal
-        m.tree.updateNodes([(k + 0.5) * RES for k in block], True)
-    m.revision += 1
+        m.update_voxels((block + 0.5) * RES, True)
     assert m.tree.getNumLeafNodes() == 1
     c = m.occupied_centers()
     assert c.shape == (64, 3) and np.array_equal(np.sort(m.occupied_keys(), axis=0), np.sort(block, axis=0))
@@ -250,8 +266,7 @@ def test_end_points_beyond_the_range_do_not_count_as_hits():
 
 def map_of_keys(keys):
     m = OccupancyMap(RES)
-    m.tree.updateNodes([(np.asarray(k) + 0.5) * RES for k in keys], True)
-    m.revision += 1
+    m.update_voxels((np.asarray(keys) + 0.5) * RES, True)
     return m
 
 
@@ -312,8 +327,7 @@ def test_quality_of_a_perfect_and_of_a_misplaced_map():
     far = map_quality(m, V + [0.0, 0.0, 0.35], F)  # truth 4 voxels above the map: unobserved, map all wrong
     assert far["true_observed"] == 0 and far["precision"] == 0.0
     partial = map_of_keys(keys[:50])  # columns i < 5 occupied, i >= 5 seen as free
-    partial.tree.updateNodes([(np.asarray(k) + 0.5) * RES for k in keys[50:]], False)
-    partial.revision += 1
+    partial.update_voxels((np.asarray(keys[50:]) + 0.5) * RES, False)
     q = map_quality(partial, V, F)  # i = 5 is within one voxel of an occupied one
     assert q["true_observed"] == 100 and q["precision"] == 1.0 and q["recall"] == pytest.approx(0.6)
     half = map_quality(m, V, F, box=[0.0, 0.0, -1.0, 0.5, 1.0, 1.0])

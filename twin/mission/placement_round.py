@@ -45,15 +45,15 @@ class MapProblem:
     validation: NPDEEvaluator | None = None  # the map's region drawn again: CC checks the target on it
 
 
-def map_region(occ_map: OccupancyMap, problem: Problem3D, rng: np.random.Generator, viewers=None
+def map_region(occ_map: OccupancyMap, problem: Problem3D, rng: np.random.Generator, viewers=None, scene=None
                ) -> tuple[Region, tuple, np.ndarray]:
     """Eq. (9) on the map, for each of `viewers` (default: the problem's), merged as on the known map
     (`merged_regions`). Returns the region, the map's (V, F) and the face points the samples came from (where
-    occlusion rays start)."""
+    occlusion rays start). `scene`: the Embree scene of the map's (V, F), if the caller has it."""
     V, F = occ_map.surface_triangles()
     if not len(F):
         raise MissionError("the map holds no surface yet")
-    scene = ray_scene(V, F)
+    scene = ray_scene(V, F) if scene is None else scene
     parts = [viewer_map_samples(occ_map, problem, scene, V, F, v, rng) for v in viewers or problem.viewers]
     region = merged_regions([r for r, _ in parts], [v.weight for v in viewers or problem.viewers])
     return region, (V, F), np.vstack([f for _, f in parts])
@@ -139,7 +139,7 @@ class PlacementRound:
                 t.max_count = alive
                 if self.cc is not None:
                     self.cc.remove_species_of(t, alive)
-                    self.cc.forget_incumbent_beyond(t, alive)
+                    self.cc.incumbent.forget_beyond(t, alive)
 
     def free_on_map(self, kind: str, params) -> bool:
         q = np.asarray(params, float)
@@ -157,10 +157,12 @@ class PlacementRound:
             return self._mp
         t0 = time.perf_counter()
         evaluators = []
+        scene = ray_scene(*self.map.surface_triangles())  # one per revision: both draws' rays and occlusions
         for stream in ((), (VALIDATION,)) if self.problem.scenario.optimiser.target_npde is not None else ((),):
             rng = np.random.default_rng([self.seed, 5, self.map.revision, *stream])
-            region, (V, F), faces = map_region(self.map, self.problem, rng)
-            visibility = EmbreeVisibility(V, F, faces, region.normals_W, offset=0.75 * self.map.resolution)
+            region, (V, F), faces = map_region(self.map, self.problem, rng, scene=scene)
+            visibility = EmbreeVisibility(V, F, faces, region.normals_W, offset=0.75 * self.map.resolution,
+                                          scene=scene)
             evaluators.append(NPDEEvaluator(region, combination=combination_of(self.problem.scenario), visibility=visibility))
         self.timings.map += time.perf_counter() - t0
         self._mp = MapProblem(evaluators[0].region, evaluators[0], self.map.revision, (evaluators + [None])[1])

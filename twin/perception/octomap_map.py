@@ -3,6 +3,10 @@
 Voxel keys are those of `voxel_keys` (k = floor(p_W / resolution) per axis). OctoMap prunes eight equal children
 into one bigger leaf; everything here that returns voxels expands such leaves back to `resolution`.
 
+Only a hit makes a voxel occupied (a miss lowers its log-odds; a pruned leaf's children were all updated), so the
+occupied voxels are found among those that ever held a beam's end point (`_candidate_codes`), asked of the tree in one
+`getLabels` call, rather than by walking every leaf in Python at each capture (a third of the building's loop).
+
 Beside the tree, the map keeps the first and second moments of the beam end points that fell in each voxel
 (OctoMap keeps occupancy only): their mean, and their covariance, whose flattest axis is the surface's normal
 there and whose spread is how much of the voxel the surface fills. What is made of them as geometry (exposed
@@ -44,6 +48,9 @@ class OccupancyMap(MapSurface):
         self._hit_counts = np.zeros(0, np.int64)
         self._hit_pending: list[np.ndarray] = []  # end points not merged yet (merged when the means are read)
         self._hit_planes = None  # per-voxel planes of the merged end points (`_planes`)
+        # sorted codes of every voxel that may be occupied (ever hit, or marked), and codes not merged yet
+        self._candidate_codes = np.zeros(0, np.int64)
+        self._candidate_pending: list[np.ndarray] = []
 
     # -- updates ---------------------------------------------------------------------------------------------
     def insert_cloud(self, p_WP, p_WS, *, discretize=False) -> None:
@@ -54,8 +61,27 @@ class OccupancyMap(MapSurface):
         if len(p):
             origin = np.ascontiguousarray(p_WS, float).reshape(3)
             self.tree.insertPointCloud(p, origin, maxrange=self.max_range, discretize=bool(discretize))
-            self._add_hits(p[np.linalg.norm(p - origin, axis=1) <= self.max_range])  # octomap drops the rest
+            rng = np.linalg.norm(p - origin, axis=1)
+            self._add_hits(p[rng <= self.max_range])  # octomap drops the rest
+            # octomap's own keys (float32 points), with a margin on its float range test: a superset is safe
+            self._add_candidates(p[rng <= self.max_range * (1 + 1e-6) + 1e-6])
         self.revision += 1
+
+    def update_voxels(self, p_W, occupied: bool) -> None:
+        """One log-odds update (octomap's updateNode) of the voxels holding the points p_W (N, 3): a hit where
+        `occupied`, else a miss. For maps made without beams (tests, edits)."""
+        p = np.ascontiguousarray(np.asarray(p_W, float).reshape(-1, 3))
+        self.tree.updateNodes(list(p), bool(occupied))
+        if occupied:
+            self._add_candidates(p)
+        self.revision += 1
+
+    def _add_candidates(self, p_W: np.ndarray) -> None:
+        """The voxels octomap puts the points p_W in: floor(p / resolution) on the points as float32, octomap's
+        point3d (numpy's double keys differ for points within float32's rounding of a voxel's face)."""
+        if len(p_W):
+            keys = np.floor(p_W.astype(np.float32).astype(float) * (1.0 / self.resolution)).astype(np.int64)
+            self._candidate_pending.append(pack_keys(keys))
 
     def _add_hits(self, p_W: np.ndarray) -> None:
         """Keep end points for the per-voxel sums; they are merged when the means are next read, not at every
@@ -124,33 +150,43 @@ class OccupancyMap(MapSurface):
 
     # -- voxel sets ------------------------------------------------------------------------------------------
     def _voxels(self) -> dict:
-        """{'occupied': keys (K, 3), 'free': keys (L, 3)} at `resolution`, pruned leaves expanded."""
+        """The per-revision cache, with 'occupied': keys (K, 3) at `resolution`, sorted (x, then y, then z): those
+        of the candidates (`_candidate_codes`) that the tree calls occupied."""
         if self._cache_revision != self.revision:
             self._cache = {}
             self._cache_revision = self.revision
         if "occupied" not in self._cache:
-            centres, sizes, occupied = [], [], []
-            tree = self.tree
-            for leaf in tree.begin_leafs():
-                centres.append((leaf.getX(), leaf.getY(), leaf.getZ()))
-                sizes.append(leaf.getSize())
-                occupied.append(tree.isNodeOccupied(leaf))
-            c = np.array(centres, float).reshape(-1, 3)
-            n = np.rint(np.array(sizes, float) / self.resolution).astype(np.int64)  # leaf edge in voxels
-            occupied = np.array(occupied, bool)
-            # A leaf of n voxels per edge has its lower corner n/2 voxels below its centre.
-            corner = np.rint(c / self.resolution - n[:, None] / 2.0).astype(np.int64)
-            keys = [corner[n == 1]]
-            flags = [occupied[n == 1]]
-            for m in np.unique(n[n > 1]):
-                sel = n == m
-                grid = np.stack(np.meshgrid(*[np.arange(m)] * 3, indexing="ij"), axis=-1).reshape(-1, 3)
-                keys.append((corner[sel][:, None, :] + grid[None]).reshape(-1, 3))
-                flags.append(np.repeat(occupied[sel], len(grid)))
-            keys, flags = np.concatenate(keys), np.concatenate(flags)
-            for name, sel in (("occupied", flags), ("free", ~flags)):  # sorted: the same set, the same array
-                self._cache[name] = keys[sel][np.argsort(pack_keys(keys[sel]), kind="stable")]
+            if self._candidate_pending:
+                self._candidate_codes = np.unique(np.concatenate([self._candidate_codes, *self._candidate_pending]))
+                self._candidate_pending = []
+            keys = unpack_codes(self._candidate_codes)
+            centres = np.ascontiguousarray((keys + 0.5) * self.resolution)
+            self._cache["occupied"] = keys[np.asarray(self.tree.getLabels(centres)) == 1] if len(keys) else keys
         return self._cache
+
+    def _leaves(self) -> tuple[np.ndarray, np.ndarray]:
+        """Every leaf of the tree expanded to `resolution`: keys (K, 3) sorted, and whether each is occupied."""
+        centres, sizes, occupied = [], [], []
+        tree = self.tree
+        for leaf in tree.begin_leafs():
+            centres.append((leaf.getX(), leaf.getY(), leaf.getZ()))
+            sizes.append(leaf.getSize())
+            occupied.append(tree.isNodeOccupied(leaf))
+        c = np.array(centres, float).reshape(-1, 3)
+        n = np.rint(np.array(sizes, float) / self.resolution).astype(np.int64)  # leaf edge in voxels
+        occupied = np.array(occupied, bool)
+        # A leaf of n voxels per edge has its lower corner n/2 voxels below its centre.
+        corner = np.rint(c / self.resolution - n[:, None] / 2.0).astype(np.int64)
+        keys = [corner[n == 1]]
+        flags = [occupied[n == 1]]
+        for m in np.unique(n[n > 1]):
+            sel = n == m
+            grid = np.stack(np.meshgrid(*[np.arange(m)] * 3, indexing="ij"), axis=-1).reshape(-1, 3)
+            keys.append((corner[sel][:, None, :] + grid[None]).reshape(-1, 3))
+            flags.append(np.repeat(occupied[sel], len(grid)))
+        keys, flags = np.concatenate(keys), np.concatenate(flags)
+        order = np.argsort(pack_keys(keys), kind="stable")  # sorted: the same set, the same array
+        return keys[order], flags[order]
 
     def _cached(self, name, make):
         self._voxels()
@@ -163,8 +199,11 @@ class OccupancyMap(MapSurface):
         return self._voxels()["occupied"]
 
     def free_keys(self) -> np.ndarray:
-        """(L, 3) int64 keys of the free voxels at `resolution`, sorted."""
-        return self._voxels()["free"]
+        """(L, 3) int64 keys of the free voxels at `resolution`, sorted (every leaf read: not for each capture)."""
+        def make():
+            keys, occupied = self._leaves()
+            return keys[~occupied]
+        return self._cached("free", make)
 
     def occupied_centers(self) -> np.ndarray:
         """(K, 3) centres of the occupied voxels at `resolution` (m)."""
@@ -219,6 +258,8 @@ class OccupancyMap(MapSurface):
                 m._hit_codes, m._hit_sums, m._hit_counts = z["codes"], z["sums"], z["counts"]
                 # hits files of session 3 have no moments: planes and support are then not judged
                 m._hit_moments = z["moments"] if "moments" in z else np.zeros((len(m._hit_codes), 6))
+        keys, occupied = m._leaves()  # the file's occupied voxels are the candidates (it may have no hits file)
+        m._candidate_codes = pack_keys(keys[occupied])
         return m
 
     def stats(self) -> dict:

@@ -41,8 +41,8 @@ class EmbreeVisibility:
     """
 
     def __init__(self, V: np.ndarray, F: np.ndarray, points_W: np.ndarray, normals_W: np.ndarray, *,
-                 offset: float = SURFACE_OFFSET):
-        self.scene = ray_scene(V, F)
+                 offset: float = SURFACE_OFFSET, scene=None):
+        self.scene = ray_scene(V, F) if scene is None else scene  # `scene`: (V, F)'s, if already built
         self.targets = (points_W + offset * normals_W).astype(np.float32)
 
     def __call__(self, camera: Camera, X_WC, where: np.ndarray | None = None) -> np.ndarray:
