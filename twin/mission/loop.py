@@ -236,7 +236,7 @@ class Mission:
                     self.placement.cc.remove_species(sp)  # its pose is infeasible now; CC may add another species
                 lost_incumbent |= not species  # it was the incumbent's pose: that layout cannot be had
             if lost_incumbent:
-                self.placement.cc.forget_incumbent()
+                self.placement.cc.incumbent.forget()
             self.layout = self._layout_after_move(goals, unreachable)
             self.placement.handle_failures()
             mp = self.placement.map_problem()
@@ -249,7 +249,7 @@ class Mission:
                                 "cc_iterations": self.placement.cc.iteration, "cc_best_npde": self.placement.cc.best_npde,
                                 "npde_map": npde_map, "npde_true": npde_true,
                                 "robots": sorted(self.layout), "unreachable": unreachable,
-                                "map_occupied": self.map.stats()["occupied_voxels"]})
+                                "map_occupied": len(self.map.occupied_keys())})
             self.log(f"  round {k + 1}: t={self.t:.0f} s, NPDE map {npde_map:.4f} / true {npde_true:.4f}, "
                      f"{len(self.layout)} robots, {time.perf_counter() - self.t_wall0:.0f} s wall")
             if stopped:

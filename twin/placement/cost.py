@@ -141,12 +141,6 @@ def uniform_required_density(m: int, density: float) -> np.ndarray:
     return np.full(m, float(density))
 
 
-def virtual_camera_required_density(camera: Camera, X_WV, points_W, normals_W) -> np.ndarray:
-    """d(s_v, i) from eq. (2) with s_i = s_v: the virtual camera's own density at each sample it sees."""
-    from .camera import pixel_density
-    return pixel_density(camera, X_WV, points_W, normals_W)
-
-
 class Visibility(Protocol):
     """v(s, p) of eq. (2) for every sample at once: (m,) bool for a camera at X_WC."""
 
