@@ -50,6 +50,23 @@ def test_the_floor_is_the_lowest_large_level_with_room_above_it_raised_or_not():
     assert floor_height(*mesh(((-1, -1, 1.0), (1, 1, 1.1))), below=0.5) is None  # nothing under 0.5 m
 
 
+def test_a_scanned_floor_spread_over_several_centimetres_is_one_level():
+    """A floor whose 0.2 m tiles lie at heights spread uniformly over ±2.4 cm (a scan's noise): in 1 cm bins
+    no bin holds a quarter of the ceiling's area, so without merging neighbours the roof would be the floor."""
+    rng = np.random.default_rng(0)
+    Vs, Fs = [], []
+    for i, x in enumerate(np.arange(-3, 3, 0.2)):
+        for j, y in enumerate(np.arange(-3, 3, 0.2)):
+            z = rng.uniform(-0.024, 0.024)
+            Vs.append([[x, y, z], [x + 0.2, y, z], [x + 0.2, y + 0.2, z], [x, y + 0.2, z]])
+            n = 4 * (len(Vs) - 1)
+            Fs += [[n, n + 1, n + 2], [n, n + 2, n + 3]]
+    cv, cf = box_mesh((-3, -3, 3.0), (3, 3, 3.1))  # the ceiling slab: its top is as large as the floor
+    V = np.vstack([np.concatenate(Vs), cv])
+    F = np.vstack([np.array(Fs), cf + 4 * len(Vs)])
+    assert floor_height(ray_scene(V, F), V, F) == pytest.approx(0.0, abs=0.02)
+
+
 def test_the_share_of_a_region_box_the_virtual_camera_sees():
     # a wall 4 m ahead, its face the plane y = 4; a partition 1 m in front of its left half
     scene, V, F = mesh(((-1, 4, 0), (1, 4.1, 2)), ((-1.5, 2.9, -1), (0, 3.0, 3)))

@@ -16,7 +16,8 @@ from .typed_yaml import ConfigError
 
 HORIZONTAL_COS = 0.98  # a triangle whose normal is within 11° of vertical is part of a horizontal surface
 FLOOR_SHARE = 0.25  # the floor: the lowest level holding at least this share of the largest level's area
-LEVEL_BIN_M = 0.01  # heights are levels to 1 cm
+LEVEL_BIN_M = 0.01  # heights are binned to 1 cm ...
+LEVEL_SPREAD_M = 0.03  # ... and neighbouring bins merge into one level up to 3 cm deep (a scanned floor's noise)
 FREE_SPACE_STEP_M = 0.1  # the free-space grid (`auto` bounds and starts, the picture)
 AERIAL_START_Z = 1.0  # m: where `starts: auto` puts a drone, within its z_bounds
 
@@ -31,20 +32,33 @@ def horizontal_triangles(V: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.n
     return flat, 0.5 * area2[flat], (a[flat, 2] + b[flat, 2] + c[flat, 2]) / 3
 
 
+def level_labels(z: np.ndarray) -> np.ndarray:
+    """(N,) level of each height z (N,), numbered from the lowest: 1 cm bins (`LEVEL_BIN_M`), a run of
+    neighbouring occupied bins merged into one level while it stays within `LEVEL_SPREAD_M` (a noisy floor
+    spread over several bins is one level; a ramp is cut into levels of that depth)."""
+    bins, inverse = np.unique(np.round(z / LEVEL_BIN_M).astype(np.int64), return_inverse=True)
+    level, start = np.zeros(len(bins), np.int64), bins[:1]
+    for i in range(1, len(bins)):
+        merge = bins[i] - bins[i - 1] <= 1 and (bins[i] - start[0]) * LEVEL_BIN_M <= LEVEL_SPREAD_M + 1e-9
+        level[i] = level[i - 1] + (0 if merge else 1)
+        start = start if merge else bins[i:i + 1]
+    return level[inverse]
+
+
 def horizontal_levels(V: np.ndarray, F: np.ndarray, tris=None) -> tuple[np.ndarray, np.ndarray]:
     """(heights, areas): the area of the near-horizontal triangles (`horizontal_triangles`, or `tris` as it
-    returns them) in each 1 cm level, and the level's area-weighted height; lowest level first."""
+    returns them) in each level (`level_labels`), and the level's area-weighted height; lowest level first."""
     _, area, z = tris if tris is not None else horizontal_triangles(V, F)
-    _, inverse = np.unique(np.round(z / LEVEL_BIN_M).astype(np.int64), return_inverse=True)
-    areas = np.bincount(inverse, weights=area)
-    return np.bincount(inverse, weights=area * z) / areas, areas  # each level's mean height
+    label = level_labels(z)
+    areas = np.bincount(label, weights=area)
+    return np.bincount(label, weights=area * z) / areas, areas  # each level's mean height
 
 
 def standable(scene, V, F, height: float, *, n: int = 64, tris=None) -> bool:
     """Is the horizontal level at `height` something to stand on: above most of its area (n points), is there
     room for the ground robot's body (`BODIES`), as there is over a floor and not over a slab's underside?"""
     flat, area, z = tris if tris is not None else horizontal_triangles(V, F)
-    on = np.abs(z - height) <= LEVEL_BIN_M
+    on = np.abs(z - height) <= LEVEL_SPREAD_M
     if not on.any():
         return False
     rng = np.random.default_rng(0)
@@ -53,7 +67,7 @@ def standable(scene, V, F, height: float, *, n: int = 64, tris=None) -> bool:
     u = rng.random((n, 2))
     u = np.where(u.sum(axis=1, keepdims=True) > 1, 1 - u, u)  # uniform on each triangle
     p_W = a + u[:, :1] * (b - a) + u[:, 1:] * (c - a)
-    p_W[:, 2] = height + 0.01
+    p_W[:, 2] += 0.01  # just above the surface at that point (a noisy level is not flat)
     t, _, _ = cast_rays(scene, p_W, np.tile([0.0, 0.0, 1.0], (n, 1)))
     return bool(np.mean(t > BODIES["ground"].height) >= 0.5)
 
