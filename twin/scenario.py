@@ -148,6 +148,9 @@ def load_scenario(path, *, override_text: str | None = None) -> "Scenario | Scen
         if scenario3d.viewers and ({"virtual_camera", "region"} & set(data)):
             problems.append(ConfigError(path, "viewers", "give either viewers or virtual_camera and region, not both"))
         validate3d(scenario3d, file=path, earlier=problems)
+        for cam in [r.camera for r in scenario3d.fleet] + [v.camera for v in scenario3d.viewers]:
+            if not isinstance(cam.fov_deg, list):  # one horizontal angle: the vertical one from the aspect
+                cam.fov_deg = [cam.fov_deg, vertical_fov_deg(cam.fov_deg, cam.resolution, cam.pixel_size)]
         return scenario3d
     scenario = finite(load_typed(Scenario, data, file=path, problems=problems))
     validate(scenario, file=path, earlier=problems)

@@ -94,9 +94,11 @@ def validate3d(s: Scenario3d, *, file, earlier=()) -> None:
                          "`resolution: [width, height]` (or give both angles, [horizontal, vertical])") and
                     len(cam.pixel_size) == 2 and all(v > 0 for v in cam.pixel_size)):
                 return
-            cam.fov_deg = [cam.fov_deg, vertical_fov_deg(cam.fov_deg, cam.resolution, cam.pixel_size)]
-        need(len(cam.fov_deg) == 2 and all(0 < v < 180 for v in cam.fov_deg), f"{key}.fov_deg",
-             f"must be [Θ, Φ] strictly between 0 and 180 degrees, got {cam.fov_deg}")
+            fov = [cam.fov_deg, vertical_fov_deg(cam.fov_deg, cam.resolution, cam.pixel_size)]
+        else:
+            fov = cam.fov_deg
+        need(len(fov) == 2 and all(0 < v < 180 for v in fov), f"{key}.fov_deg",
+             f"must be [Θ, Φ] strictly between 0 and 180 degrees, got {fov}")
         need(len(cam.range) == 2 and 0 <= cam.range[0] < cam.range[1], f"{key}.range",
              f"must be [near, far] with 0 <= near < far, got {cam.range}")
         need(cam.resolution is None or (len(cam.resolution) == 2 and min(cam.resolution) >= 2),
