@@ -10,7 +10,7 @@ import numpy as np
 
 from .pipeline3d import KeepApart, Problem3D
 from .placement.cc import CooperativeCMA
-from .placement.cost import satisfies_contribution_constraint
+from .placement.cost import contribution_threshold, satisfies_contribution_constraint
 from .placement.result import PlacedSensor, score_layout
 
 
@@ -68,7 +68,7 @@ def fleet_bound(problem: Problem3D, *, candidates: int = 1000, seed: int = 0, la
     layout, chosen = layouts_found[best], solved[best]["chosen"]
     bound = max(out["bound"] for out in solved)
     o = problem.scenario.optimiser
-    t_c = o.contribution_factor / max(1, len(layout))
+    t_c = contribution_threshold(o.contribution_factor, len(layout))
     return {"bound_npde": bound, "no_overlap_bound_npde": solved[0]["bound"],
             "max_fusion_bound_npde": solved[1]["bound"] if len(solved) > 1 else None,
             "lp_bound_npde": lp["bound"], "optimal": scores[best] - bound <= 1e-3,

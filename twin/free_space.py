@@ -37,11 +37,11 @@ def level_labels(z: np.ndarray) -> np.ndarray:
     neighbouring occupied bins merged into one level while it stays within `LEVEL_SPREAD_M` (a noisy floor
     spread over several bins is one level; a ramp is cut into levels of that depth)."""
     bins, inverse = np.unique(np.round(z / LEVEL_BIN_M).astype(np.int64), return_inverse=True)
-    level, start = np.zeros(len(bins), np.int64), bins[:1]
+    level, start = np.zeros(len(bins), np.int64), 0  # `start`: the current level's lowest bin
     for i in range(1, len(bins)):
-        merge = bins[i] - bins[i - 1] <= 1 and (bins[i] - start[0]) * LEVEL_BIN_M <= LEVEL_SPREAD_M + 1e-9
-        level[i] = level[i - 1] + (0 if merge else 1)
-        start = start if merge else bins[i:i + 1]
+        merge = bins[i] - bins[i - 1] <= 1 and (bins[i] - bins[start]) * LEVEL_BIN_M <= LEVEL_SPREAD_M + 1e-9
+        level[i] = level[i - 1] + (not merge)
+        start = start if merge else i
     return level[inverse]
 
 

@@ -17,7 +17,7 @@ import shapely
 from .placement.camera import Camera
 from .placement.cc import CCConfig, CooperativeCMA
 from .placement.stop import StopCriteria, covered_threshold
-from .placement.cost import Combination, NPDEEvaluator, Region
+from .placement.cost import Combination, NPDEEvaluator, Region, contribution_threshold
 from .placement.dgc import DGCModel, area_per_pixel_cost, run_dgc
 from .placement.glob import run_glob
 from .placement.greedy import run_greedy
@@ -95,7 +95,7 @@ def shortfall_warnings(rec: dict, optimiser) -> list[str]:
         lines.append(f"twin: warning: NPDE {rec['npde']:.4f} misses the target {target:g}"
                      + (f" (out of sample {oos:.4f})" if oos is not None else ""))
     sensors = rec["sensors"]
-    t_c = optimiser.contribution_factor / max(1, len(sensors))
+    t_c = contribution_threshold(optimiser.contribution_factor, len(sensors))
     for s in sensors:
         c = s["contribution"]
         if c < t_c:

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 
-from .scenario import CameraSpec, OptimiserSpec, Scenario, Scenario3d, the_viewers, vertical_fov_deg, viewer_keys
+from .scenario import CameraSpec, OptimiserSpec, Scenario, Scenario3d, the_viewers, viewer_keys
 from .typed_yaml import Checks
 
 
@@ -86,19 +86,15 @@ def validate3d(s: Scenario3d, *, file, earlier=()) -> None:
         need(cam.focal > 0, f"{key}.focal", f"must be > 0, got {cam.focal}")
         need(len(cam.pixel_size) == 2 and all(v > 0 for v in cam.pixel_size), f"{key}.pixel_size",
              f"must be [u, v] > 0, got {cam.pixel_size}")
-        if not isinstance(cam.fov_deg, list):  # one horizontal angle: the vertical one from the image's aspect
-            if not (need(0 < cam.fov_deg < 180, f"{key}.fov_deg",
-                         f"must lie strictly between 0 and 180 degrees, got {cam.fov_deg}") and
-                    need(cam.resolution is not None and len(cam.resolution) == 2 and min(cam.resolution) >= 2,
-                         f"{key}.fov_deg", "one angle is the horizontal field of view; the vertical one needs "
-                         "`resolution: [width, height]` (or give both angles, [horizontal, vertical])") and
-                    len(cam.pixel_size) == 2 and all(v > 0 for v in cam.pixel_size)):
-                return
-            fov = [cam.fov_deg, vertical_fov_deg(cam.fov_deg, cam.resolution, cam.pixel_size)]
+        if not isinstance(cam.fov_deg, list):  # one horizontal angle: the loader derives the vertical one
+            need(0 < cam.fov_deg < 180, f"{key}.fov_deg",
+                 f"must lie strictly between 0 and 180 degrees, got {cam.fov_deg}")
+            need(cam.resolution is not None and len(cam.resolution) == 2 and min(cam.resolution) >= 2,
+                 f"{key}.fov_deg", "one angle is the horizontal field of view; the vertical one needs "
+                 "`resolution: [width, height]` (or give both angles, [horizontal, vertical])")
         else:
-            fov = cam.fov_deg
-        need(len(fov) == 2 and all(0 < v < 180 for v in fov), f"{key}.fov_deg",
-             f"must be [Θ, Φ] strictly between 0 and 180 degrees, got {fov}")
+            need(len(cam.fov_deg) == 2 and all(0 < v < 180 for v in cam.fov_deg), f"{key}.fov_deg",
+                 f"must be [Θ, Φ] strictly between 0 and 180 degrees, got {cam.fov_deg}")
         need(len(cam.range) == 2 and 0 <= cam.range[0] < cam.range[1], f"{key}.range",
              f"must be [near, far] with 0 <= near < far, got {cam.range}")
         need(cam.resolution is None or (len(cam.resolution) == 2 and min(cam.resolution) >= 2),

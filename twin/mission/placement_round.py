@@ -22,7 +22,8 @@ from ..pipeline3d import Problem3D
 from ..placement.camera import pixel_density
 from ..placement.cc import CooperativeCMA
 from ..placement.stop import StopCriteria
-from ..placement.cost import NPDEEvaluator, Region, merged_regions, uniform_required_density
+from ..placement.cost import (NPDEEvaluator, Region, contribution_threshold, merged_regions,
+                              uniform_required_density)
 from ..placement.region3d import RegionError, in_box, sample_seen_surface, sample_surfaces_in_box
 from ..placement.result import PlacedSensor, score_layout
 from ..placement.species import RobotCamera
@@ -109,7 +110,7 @@ def useful_poses(evaluator, sensors: list[PlacedSensor], contribution_factor: fl
     to the whole layout on `evaluator` is below T_c = contribution_factor / n (eq. 6) or zero is not worth
     the travel. Sets every sensor's contribution."""
     score_layout(evaluator, sensors)
-    t_c = contribution_factor / max(1, len(sensors))
+    t_c = contribution_threshold(contribution_factor, len(sensors))
     useful = [s for s in sensors if s.contribution >= t_c and s.contribution > 0]
     kept = {id(s) for s in useful}
     return useful, [s for s in sensors if id(s) not in kept]

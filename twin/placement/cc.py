@@ -14,7 +14,7 @@ import numpy as np
 
 from .cc_species import CCConfig, Species, SpeciesPool, rest_generations  # callers import them from here too
 from .cmaes import success_target
-from .cost import CachedNetwork, NPDEEvaluator
+from .cost import CachedNetwork, NPDEEvaluator, contribution_threshold
 from .incumbent import Incumbent
 from .result import PlacedSensor, PlacementResult
 from .species import SensorType
@@ -136,7 +136,7 @@ class CooperativeCMA(SpeciesPool):
             return True
         if not cfg.fixed_n and self._stagnating(self._npde_by_iteration, self._last_change):  # line 15
             contrib = self.contributions()
-            threshold = cfg.contribution_factor / max(1, len(self.population))  # T_c = 1/(4n)
+            threshold = contribution_threshold(cfg.contribution_factor, len(self.population))  # T_c = 1/(4n)
             weak = [s for s in self.population if contrib[s.key] < threshold]
             for sp in weak:
                 self._remove_species(sp)  # lines 16-17: 𝔓 and 𝔋 lose the unproductive species (waking the rest)

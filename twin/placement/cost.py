@@ -61,6 +61,11 @@ def relative_contribution(npde_without: float, npde_with: float) -> float:
     return (npde_without - npde_with) / denom
 
 
+def contribution_threshold(factor: float, n: int) -> float:
+    """T_c of constraint (6) for a network of n sensors: factor / n (the paper's 1 / (4n) at factor 0.25)."""
+    return factor / max(1, n)
+
+
 def satisfies_contribution_constraint(contributions: Sequence[float], threshold: float) -> bool:
     """Constraint (6): every sensor of the network reduces the relative error by at least T_c."""
     return all(c >= threshold for c in contributions)

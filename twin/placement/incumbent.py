@@ -7,7 +7,7 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING, Callable, Sequence
 
-from .cost import NPDEEvaluator, Sensor
+from .cost import NPDEEvaluator, Sensor, contribution_threshold, satisfies_contribution_constraint
 from .result import PlacedSensor, score_layout
 from .stop import covered_threshold
 
@@ -105,8 +105,8 @@ class Incumbent:
         """Constraint (6) on 𝔋 when the number of sensors is free; any network when it is fixed."""
         if self.fixed_n:
             return True
-        threshold = self.contribution_factor / max(1, n)
-        return all(c >= threshold for c in contrib.values())
+        return satisfies_contribution_constraint(list(contrib.values()),
+                                                 contribution_threshold(self.contribution_factor, n))
 
     def rescore(self, evaluator: NPDEEvaluator, validation: NPDEEvaluator | None) -> None:
         """The environment model changed: the incumbent is scored on the new one (an NPDE of the old one would
