@@ -4,11 +4,9 @@ import itertools
 import numpy as np
 import pytest
 
-from twin.placement.bounds import (ball_groups, candidate_poses, contribution_bound, max_fusion_bound, no_overlap_bound,
-                                   sample_scores)
+from twin.placement.bounds import ball_groups, candidate_poses, max_fusion_bound, no_overlap_bound, sample_scores
 from twin.placement.camera import Camera
-from twin.placement.cost import (Region, bounded_error, combine_max, contribution_threshold, npde,
-                                 relative_contribution)
+from twin.placement.cost import Region, bounded_error, combine_max, npde
 from twin.placement.species import RobotCamera
 
 
@@ -177,33 +175,3 @@ def test_aimed_candidates_stand_off_the_normal_only_as_far_as_the_spread_allows(
     assert np.median(r_off[off > 45]) < 0.9 * np.median(r_on)
     with pytest.raises(ValueError, match="spread"):
         _off_normal_deg(90.0, n=5)
-
-
-def test_the_contribution_bound_holds_a_robot_that_serves_less_than_t_c_out():
-    # two robots cover 97 % of the weight; a third could add the last 3 %, under T_c = 1/12 of the coverage
-    a = np.zeros((3, 100))
-    a[0, :50], a[1, 50:97], a[2, 97:] = 1.0, 1.0, 1.0
-    assert max_fusion_bound(a, [0, 0, 0], [3])["bound"] == pytest.approx(0.0, abs=1e-3)  # without (6): all three
-    r = contribution_bound(a, [0, 0, 0], [3])
-    assert r["bound"] <= 0.03 + 1e-9 and r["bound"] == pytest.approx(0.03, abs=2e-3)  # (6) allows the pair only
-
-
-@pytest.mark.parametrize("seed", range(4))
-def test_the_contribution_bound_is_below_every_layout_that_meets_6(seed):
-    rng = np.random.default_rng(seed)
-    a = np.where(rng.random((9, 30)) < 0.4, rng.uniform(0.1, 1.0, (9, 30)), 0.0)
-    a[8] = np.where(np.arange(30) < 2, 1.0, 0.0)  # a candidate that serves little on its own
-    w = rng.uniform(0.5, 2.0, 30)
-    type_of, counts, groups = np.array([0] * 6 + [1] * 3), np.array([3, 2]), [np.array([0, 1, 6])]
-    meets = []
-    for n in range(1, 6):
-        for c in itertools.combinations(range(9), n):
-            if any(np.sum(type_of[list(c)] == t) > counts[t] for t in range(2)) or len(set(c) & {0, 1, 6}) > 1:
-                continue
-            f = npde(1 - combine_max(a[list(c)]), w)
-            without = [npde(1 - combine_max(a[[j for j in c if j != k]]), w) if n > 1 else 1.0 for k in c]
-            if all(relative_contribution(g, f) >= contribution_threshold(0.25, n) for g in without):
-                meets.append(f)
-    r = contribution_bound(a, type_of, counts, w, groups=groups)
-    assert r["bound"] <= min(meets) + 1e-9
-    assert r["bound"] >= max_fusion_bound(a, type_of, counts, w, groups=groups)["bound"] - 1e-3  # never weaker

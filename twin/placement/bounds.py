@@ -24,7 +24,6 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 from scipy.optimize import Bounds, LinearConstraint, milp
-from .cost import contribution_threshold
 
 
 def candidate_poses(types, region, rng: np.random.Generator, per_type: int, pool=(),
@@ -194,27 +193,23 @@ def greedy_max_fusion(A: sp.csr_matrix, type_of: np.ndarray, counts, w: np.ndarr
 
 
 def max_fusion_bound(scores, type_of: np.ndarray, counts: np.ndarray, weights: np.ndarray | None = None, *,
-                     groups=(), iterations: int = 3000, total: int | None = None, serve: float = 0.0,
-                     below: float | None = None) -> dict:
+                     groups=(), iterations: int = 3000) -> dict:
     """A lower bound on the NPDE of every layout of candidates under f_c = max (eq. 8), keeping apart: the
     Lagrangian dual of the exact programme
 
-        max Σ_i Σ_k w_i a_ki y_ki  s.t. Σ_k y_ki <= 1,  0 <= y_ki <= x_k,  the fleet's rows (`fleet_rows`), x binary,
+        max Σ_i Σ_k w_i a_ki y_ki  s.t. Σ_k y_ki <= 1,  0 <= y_ki <= x_k,  the fleet's rows (`fleet_rows`), x binary.
 
-    and, when asked, Σ_k x_k = `total` and Σ_i w_i a_ki y_ki >= `serve` x_k (each chosen candidate serves that
-    much: `contribution_bound`). Relaxing Σ_k y_ki <= 1 with λ_i >= 0 and the keep-apart rows with μ_g >= 0 leaves
+    Relaxing Σ_k y_ki <= 1 with λ_i >= 0 and the keep-apart rows with μ_g >= 0 leaves
 
-        L(λ, μ) = Σ_i λ_i + Σ_g μ_g + the n_t largest positive v_k of each type t (with `total`: the `total`
-        largest of those, of any sign),   v_k = max_{y_k} Σ_i (w_i a_ki - λ_i) y_ki - Σ_{g ∋ k} μ_g,
+        L(λ, μ) = Σ_i λ_i + Σ_g μ_g + the n_t largest positive v_k of each type t,
+        v_k = Σ_i max(0, w_i a_ki - λ_i) - Σ_{g ∋ k} μ_g,
 
-    y_k over [0, 1]^m (with `serve`: a fractional knapsack, the samples of positive gain and then those that cost
-    least per unit served; a candidate that cannot serve that much is out). Every L is at least the best layout's
-    coverage (weak duality), so 1 - L bounds its NPDE from below wherever (λ, μ) stops. Projected subgradient
-    steps, Polyak's towards the coverage of a greedy layout (`greedy_max_fusion`) or `below`, halved after 30
-    steps without progress; with `below`, stopped once L < below (`proved`).
+    and every L is at least the best layout's coverage (weak duality): so 1 - L bounds its NPDE from below
+    whatever (λ, μ) the descent stops at. Projected subgradient steps, Polyak's towards the coverage of a greedy
+    layout (`greedy_max_fusion`), halved after 30 steps without progress.
 
     Returns `bound`, `value` (the greedy layout's NPDE: the gap to `bound` is what the dual leaves open), `x`
-    (that layout's candidate indices), `optimal` (the gap is closed to 1e-4) and `proved`."""
+    (that layout's candidate indices) and `optimal` (the gap is closed to 1e-4)."""
     A = sp.csr_matrix(scores, dtype=float)
     A.eliminate_zeros()
     K, m = A.shape
@@ -223,88 +218,33 @@ def max_fusion_bound(scores, type_of: np.ndarray, counts: np.ndarray, weights: n
     type_of, counts = np.asarray(type_of, int), np.asarray(counts, int)
     G = group_matrix(groups, K)
     reached, chosen = greedy_max_fusion(A, type_of, counts, w, G)
-    target = reached if below is None else below - 2e-3  # aimed under `below`, so L can pass it
     B = A.multiply(w[None, :]).tocsr()  # w_i a_ki, same pattern as A
     rows = np.repeat(np.arange(K), np.diff(B.indptr))
-    able = np.bincount(rows, weights=B.data, minlength=K) >= serve  # can serve `serve` at all
     lam, mu = 0.5 * np.asarray(B.max(axis=0).todense()).ravel(), np.zeros(G.shape[0])
     best, scale, stall = np.inf, 1.0, 0
     for _ in range(iterations):
-        gain = B.data - lam[B.indices]
-        y = (gain > 0).astype(float)
-        if serve > 0:
-            _serve(y, gain, B.data, rows, serve - np.bincount(rows, weights=B.data * y, minlength=K))
-        v = np.bincount(rows, weights=gain * y, minlength=K) - G.T @ mu
-        x = _inner_choice(np.where(able, v, -np.inf), type_of, counts, total)
-        L = lam.sum() + mu.sum() + v[x].sum() if x is not None else -np.inf
+        r = np.maximum(0.0, B.data - lam[B.indices])
+        v = np.bincount(rows, weights=r, minlength=K) - G.T @ mu
+        x = np.zeros(K, bool)
+        for t, n in enumerate(counts):  # the inner maximum: each type's n_t best positive candidates
+            idx = np.flatnonzero((type_of == t) & (v > 0))
+            x[idx if n >= len(idx) else idx[np.argpartition(-v[idx], n - 1)[:n]]] = True
+        L = lam.sum() + mu.sum() + v[x].sum()
         if L < best - 1e-12:
             best, stall = L, 0
         else:
             stall += 1
             if stall >= 30:
                 scale, stall = 0.5 * scale, 0
-        if best - target <= 1e-4 or scale < 1e-6:
+        if best - reached <= 1e-4 or scale < 1e-6:
             break
-        g = 1.0 - np.bincount(B.indices, weights=y * x[rows], minlength=m)  # ∂L/∂λ
+        g = 1.0 - np.bincount(B.indices[(r > 0) & x[rows]], minlength=m)  # ∂L/∂λ
         h = 1.0 - G @ x.astype(float)  # ∂L/∂μ
         g[(lam <= 0) & (g > 0)], h[(mu <= 0) & (h > 0)] = 0.0, 0.0  # projected on λ, μ >= 0
         norm = float(g @ g + h @ h)
         if norm == 0.0:
             break
-        step = scale * (L - target) / norm
+        step = scale * (L - reached) / norm
         lam, mu = np.maximum(0.0, lam - step * g), np.maximum(0.0, mu - step * h)
     return {"bound": float(max(0.0, 1.0 - best)), "value": 1.0 - reached, "x": np.array(chosen, int),
-            "optimal": bool(best - reached <= 1e-4), "proved": below is not None and best < below}
-
-
-def _serve(y, gain, b, rows, short) -> None:
-    """The knapsack of `max_fusion_bound`'s inner maximum, in place on y: each row short of serving fills the gap
-    from its samples not yet taken in order of least cost per unit served, -gain / b, the last one in part."""
-    e = np.flatnonzero((short[rows] > 0) & (y == 0))
-    e = e[np.lexsort((-gain[e] / b[e], rows[e]))]
-    r, be = rows[e], b[e]
-    before = np.cumsum(be) - be
-    first = np.flatnonzero(np.r_[True, r[1:] != r[:-1]]) if len(r) else np.zeros(0, int)
-    before -= np.repeat(before[first], np.diff(np.r_[first, len(r)]))  # served by this row's earlier entries
-    y[e] = np.clip((short[r] - before) / be, 0.0, 1.0)
-
-
-def _inner_choice(v, type_of, counts, total):
-    """The x of `max_fusion_bound`'s inner maximum: each type's n_t best positive v_k, or with `total` the `total`
-    best of each type's n_t best (a partition matroid's greedy); None when fewer than `total` are allowed."""
-    x = np.zeros(len(v), bool)
-    for t, n in enumerate(counts):
-        idx = np.flatnonzero((type_of == t) & (v > (-np.inf if total else 0.0)))
-        x[idx if n >= len(idx) else idx[np.argpartition(-v[idx], n - 1)[:n]]] = True
-    if total is None:
-        return x
-    idx = np.flatnonzero(x)
-    if len(idx) < total:
-        return None
-    x[:] = False
-    x[idx[np.argpartition(-v[idx], total - 1)[:total]]] = True
-    return x
-
-
-def contribution_bound(scores, type_of: np.ndarray, counts: np.ndarray, weights: np.ndarray | None = None, *,
-                       groups=(), factor: float = 0.25, iterations: int = 600, tol: float = 1e-3,
-                       known: float | None = None) -> dict:
-    """A lower bound on the NPDE of every layout of candidates that meets constraint (6) under f_c = max (eq. 8).
-
-    Under eq. (8) a layout S of n sensors covers Q(S) = Σ_i w_i a_ki y_ki (y: each sample's best sensor), and
-    removing sensor k loses at most what k serves, so (6), Q(S) - Q(S \\ k) >= T_c(n) Q(S), gives
-    Σ_i w_i a_ki y_ki >= T_c(n) q for every chosen k of a layout with Q(S) >= q. If `max_fusion_bound` with
-    total = n and serve = T_c(n) q proves L < q for every n, no layout that meets (6) covers more than q: a
-    bisection on q (to `tol`) from max-fusion's own bound (`known`, if already solved). Returns `bound`."""
-    kw = dict(groups=groups, iterations=iterations)
-    hi = 1.0 - (max_fusion_bound(scores, type_of, counts, weights, groups=groups)["bound"] if known is None else known)
-    lo = 0.0
-    sizes = range(1, int(np.sum(counts)) + 1)
-    while hi - lo > tol:
-        q = 0.5 * (lo + hi)
-        if all(max_fusion_bound(scores, type_of, counts, weights, total=n, below=q,
-                                serve=contribution_threshold(factor, n) * q, **kw)["proved"] for n in sizes):
-            hi = q
-        else:
-            lo = q
-    return {"bound": float(max(0.0, 1.0 - hi))}
+            "optimal": bool(best - reached <= 1e-4)}
