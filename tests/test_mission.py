@@ -202,7 +202,7 @@ def test_a_ground_robot_is_blocked_by_mapped_voxels_at_its_height_only():
     # the body is a cylinder from the floor tolerance to its top (BODIES): the floor's voxel layer and voxels
     # above the body never block it, one beside the path at any height in between does, exactly in the plane
     from types import SimpleNamespace
-    from twin.mission.guard import blocked_ahead, obstacle_trees
+    from twin.mission.guard import blocked_ahead, obstacle_points
     from twin.motion.trajectory import trapezoid_trajectory
     from twin.plant.bodies import BODIES
     res, body = 0.1, BODIES["ground"]
@@ -212,15 +212,15 @@ def test_a_ground_robot_is_blocked_by_mapped_voxels_at_its_height_only():
     need = body.radius + 0.05 + 0.5 * res  # body, half the clearance, half a voxel
 
     def blocked(x, y, z):
-        trees = obstacle_trees(np.array([[x, y, z]]), res)
-        return blocked_ahead(a, traj, 0.0, trees["ground"], res)
+        return blocked_ahead(a, traj, 0.0, obstacle_points(np.array([[x, y, z]]), res)["ground"], res)
 
     assert not blocked(2.0, 0.0, 0.5 * res)  # the floor's layer
     assert not blocked(2.0, 0.0, body.height + 0.5 * res + 0.01)  # a cell wholly above the body
     for z in (1.5 * res, 0.5 * body.height, body.height):
         assert blocked(2.0, need - 0.01, z) and not blocked(2.0, need + 0.01, z)  # at knee, waist and top height
     assert not blocked(-1.0, 0.0, 0.25)  # behind where it starts: t runs forward only
-    assert obstacle_trees(np.zeros((0, 3)), res) == {"ground": None, "aerial": None}
+    assert not blocked_ahead(a, traj, 0.0, obstacle_points(np.zeros((0, 3)), res)["ground"], res)  # no map yet
+    assert not blocked(4.0 + need + 0.01, 0.0, 0.25) and blocked(4.0 + need - 0.01, 0.0, 0.25)  # the path's box
 
 
 def test_a_cycle_of_goals_is_found_and_no_chain_is_taken_for_one():

@@ -44,26 +44,29 @@ def bump_ahead(r, traj, t: float, standing, *, acceleration: float, step_s: floa
     return False
 
 
-def obstacle_trees(occupied: np.ndarray, resolution: float) -> dict:
-    """KD-trees of the mapped obstacles as each robot kind meets them: for ground robots, in the plane, the
-    voxels whose cell overlaps the body's height (`BODIES`: above the floor tolerance, below its top); for aerial
-    robots every voxel, in space. None where there is none."""
+def obstacle_points(occupied: np.ndarray, resolution: float) -> dict:
+    """The mapped obstacles as each robot kind meets them: for ground robots, in the plane, the voxels whose cell
+    overlaps the body's height (`BODIES`: above the floor tolerance, below its top); for aerial robots every
+    voxel, in space. Two masks over the voxels: the trees are built per path, over the few voxels near it."""
     z = occupied[:, 2]
     half = 0.5 * resolution
     low = occupied[(z - half >= FLOOR_TOLERANCE - 1e-9) & (z - half < BODIES["ground"].height)]
-    return {"ground": cKDTree(low[:, :2]) if len(low) else None,
-            "aerial": cKDTree(occupied) if len(occupied) else None}
+    return {"ground": low[:, :2], "aerial": occupied}
 
 
-def blocked_ahead(r, traj, t: float, tree, resolution: float, *, dt: float = 0.1) -> bool:
+def blocked_ahead(r, traj, t: float, points: np.ndarray, resolution: float, *, dt: float = 0.1) -> bool:
     """Does the rest of `traj` from t bring the robot's body within half its clearance of a mapped obstacle
-    (`obstacle_trees`)? Voxel centres lie half a voxel inside the surface they stand for."""
-    if tree is None:
-        return False
+    (`obstacle_points` of its kind)? Voxel centres lie half a voxel inside the surface they stand for. Only
+    the voxels in the path's box grown by that distance can be that close, so the tree holds those alone (the
+    map's whole tree at each capture cost 130 ms at 100k voxels)."""
     ts = np.arange(t, traj.end_time(), dt)
-    if not len(ts):
+    if not len(ts) or not len(points):
         return False
     Q = traj.values(ts)
+    X = Q[:, :points.shape[1]]
     need = ROBOT_RADIUS[r.kind] + 0.5 * r.spec.clearance + 0.5 * resolution
-    d, _ = tree.query(Q[:, :2] if r.kind == "ground" else Q[:, :3], distance_upper_bound=need)
+    near = points[np.all((points >= X.min(axis=0) - need) & (points <= X.max(axis=0) + need), axis=1)]
+    if not len(near):
+        return False
+    d, _ = cKDTree(near).query(X, distance_upper_bound=need)
     return bool(np.any(d < need))

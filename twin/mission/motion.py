@@ -13,7 +13,7 @@ import time
 import numpy as np
 
 from ..motion.trajectory import Trajectory, braking_trajectory
-from .guard import blocked_ahead, bump_ahead, obstacle_trees, would_bump
+from .guard import blocked_ahead, bump_ahead, obstacle_points, would_bump
 from .planning import FleetPlanner
 from .world import at_pose
 
@@ -191,16 +191,16 @@ class FleetMotion:
             if world.t >= next_capture - 1e-9:
                 next_capture += spec.capture_period_s
                 self.on_capture()
-                trees = obstacle_trees(self.map.occupied_centers(), self.map.resolution) if trajs else {}
+                obstacles = obstacle_points(self.map.occupied_centers(), self.map.resolution) if trajs else {}
                 for name, traj in list(trajs.items()):
                     r = self.by_name[name]
-                    if name in braking or not blocked_ahead(r, traj, world.t, trees[r.kind], self.map.resolution):
+                    if name in braking or not blocked_ahead(r, traj, world.t, obstacles[r.kind], self.map.resolution):
                         continue
                     # The new map blocks the path: brake along it (a_max) and replan at rest, unless braking
                     # itself comes too close; then it stops at once.
                     brake = braking_trajectory(traj, world.t, spec.acceleration)
                     if brake.polynomial is not None and \
-                            not blocked_ahead(r, brake, world.t, trees[r.kind], self.map.resolution):
+                            not blocked_ahead(r, brake, world.t, obstacles[r.kind], self.map.resolution):
                         trajs[name] = brake
                         braking.add(name)
                         self._event("brake-to-replan", name)
