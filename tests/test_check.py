@@ -101,6 +101,7 @@ def test_check_lists_every_problem_of_a_file_and_run_names_the_first(tmp_path, c
     path = write(tmp_path, data)
     assert main(["check", str(path)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
+    assert "is checked once" in err.pop(0)  # bad fleet and region values: the scene waits for them
     keys = ["fleet[0].camera.focal", "optimiser.colour", "mission.step_s", "fleet[1].camera.pixel_size[1]",
             "seed", "region.samples"]
     assert len(err) == len(keys) and all(line.startswith(f"twin: error: {path}: ") for line in err)
@@ -129,6 +130,26 @@ def test_check_names_every_start_inside_an_obstacle_with_the_floor_and_the_neare
     assert main(["check", write(tmp_path, data, "lowered.yaml").as_posix(), "--no-bound"]) == 0
     out = capsys.readouterr().out
     assert "floor: z = 0.000" in out and "the virtual camera sees" in out
+
+
+def test_check_lists_the_files_and_the_scenes_problems_in_one_pass(tmp_path, capsys):
+    """A bad optimiser value, a start inside the slab and a region box holding no surface: three lines at once.
+    A bad value in the fleet leaves the scene unchecked (it would be checked at the value's default), and says so."""
+    data = yaml.safe_load((ROOT / "scenarios/raised_floor.yaml").read_text())
+    data["environment"]["models"][0]["file"] = str(ROOT / "models/raised_floor/raised_floor.sdf")
+    data["optimiser"]["patience"] = 0
+    data["fleet"][0]["starts"][1] = [0.0, -1.8, 0.2, 90.0]  # in the slab (its top at z = 0.3)
+    data["region"]["box"] = [-0.31, 1.28, 2.95, 0.31, 1.31, 2.99]  # under the ceiling, in front of no surface
+    path = write(tmp_path, data)
+    assert main(["check", str(path), "--no-bound"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert sorted(line.split(": ")[3] for line in err) == ["fleet[0].starts[1]", "optimiser.patience", "region.box"]
+    data["fleet"][0]["count"] = "three"
+    assert main(["check", write(tmp_path, data, "fleet.yaml").as_posix(), "--no-bound"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert [line.split(": ")[3] for line in err if line.startswith("twin: error")] == ["fleet[0].count",
+                                                                                      "optimiser.patience"]
+    assert any("is checked once" in line for line in err)
 
 
 def test_check_gives_the_fleets_bound_and_says_when_the_target_is_out_of_reach(tmp_path, capsys):

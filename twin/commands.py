@@ -51,15 +51,27 @@ def _write_2d(problem, result, out: Path, scenario, title: str) -> dict:
     return record
 
 def cmd_check(args) -> int:
-    """Validate completely (every problem at once, `main`), then say what a run can expect (`checks.report`)."""
-    from .scenario import Scenario3d, scenario_summary
-    scenario = _scenario(args)
+    """Validate completely, the file's values and the scene's geometry (starts, region) in one pass, every
+    problem at once (`main` prints them); then say what a run can expect (`checks.report`)."""
+    from .pipeline3d import build_problem3d
+    from .scenario import Scenario3d, read_scenario, scenario_summary
+    from .scenario_checks import SCENE_KEYS, scene_sound
+    from .typed_yaml import raise_problems
+    scenario, problems = read_scenario(args.scenario, override_text=args.scenario_text)
+    if isinstance(scenario, Scenario3d):
+        if scene_sound(problems):
+            try:
+                problem = build_problem3d(scenario, seed=scenario.seed, file=args.scenario)
+            except ConfigError as e:
+                problems += e.problems
+        elif problems:
+            print(f"twin: the scene (starts, region) is checked once {', '.join(SCENE_KEYS)} have no problem",
+                  file=sys.stderr)
+    raise_problems(problems)
     if not isinstance(scenario, Scenario3d):
         print(f"ok: {scenario_summary(scenario)}")
         return 0
     from .checks import report
-    from .pipeline3d import build_problem3d
-    problem = build_problem3d(scenario, seed=scenario.seed, file=args.scenario)
     for line in report(problem, bound_candidates=args.bound_candidates if args.bound else 0,
                        free_space=args.free_space):
         print(line)

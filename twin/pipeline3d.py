@@ -132,7 +132,12 @@ def build_problem3d(scenario: Scenario3d, *, seed: int, backend: str = "embree",
     twin, checker, V, F, scene = scene_geometry(scenario, file=file, meshcat=meshcat)
     viewers = viewers_of(scenario)
     raise_problems(resolve_auto(scenario, checker.free, V, viewers[0].X_WV, file=file))  # `auto` bounds and starts
-    region = region_samples3d(scenario, scene, V, F, viewers, seed=seed, stream=IN_SAMPLE, file=file)
+    problems = start_problems(scenario, checker, scene, V, F, file=file)  # every bad start, with the way out
+    try:
+        region = region_samples3d(scenario, scene, V, F, viewers, seed=seed, stream=IN_SAMPLE, file=file)
+    except ConfigError as e:
+        raise_problems(problems + e.problems)  # the starts' and the regions' problems together
+    raise_problems(problems)
     evaluator = evaluator3d(scenario, region, backend, twin, checker, V, F)
     lo, hi = V.min(axis=0), V.max(axis=0)
     types = []
@@ -147,7 +152,6 @@ def build_problem3d(scenario: Scenario3d, *, seed: int, backend: str = "embree",
                         max_count=spec.count, free=checker.free)
         t.spec = spec
         types.append(t)
-    raise_problems(start_problems(scenario, checker, scene, V, F, file=file))  # every bad start, with the way out
     return Problem3D(scenario, twin, checker, V, F, viewers, region, evaluator, types, backend, scene, seed)
 
 
@@ -155,17 +159,18 @@ def region_samples3d(scenario: Scenario3d, scene, V, F, viewers: list[Viewer], *
                      factor: int = 1, file=None) -> Region:
     """factor x `region.samples` samples of each viewer's 3D region (`region3d`), from the seed's `stream`
     (viewer k > 0: its own sub-stream), weighted as eq. (9) with several viewers wants (`merged_regions`)."""
-    parts = []
+    parts, problems = [], []
     for k, v in enumerate(viewers):
         rg = v.region
         try:
             parts.append(region3d(scene, V, F, v.camera, v.X_WV, m=factor * rg.samples,
                                   rng=np.random.default_rng([seed, stream] if k == 0 else [seed, stream, k]),
                                   density=rg.density, box=rg.box, all_surfaces=rg.all_surfaces))
-        except RegionError as e:
+        except RegionError as e:  # every viewer's problem, not the first
             cam_key, region_key = viewer_keys(scenario, k)
-            raise ConfigError(file or scenario.source_path, f"{region_key}.box" if rg.box is not None else cam_key,
-                              str(e)) from None
+            problems.append(ConfigError(file or scenario.source_path,
+                                        f"{region_key}.box" if rg.box is not None else cam_key, str(e)))
+    raise_problems(problems)
     return merged_regions(parts, [v.weight for v in viewers])
 
 

@@ -10,7 +10,7 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .typed_yaml import ConfigError, infinite_values, load_typed, merge, parse_yaml, read_yaml
+from .typed_yaml import ConfigError, infinite_values, load_typed, merge, parse_yaml, raise_problems, read_yaml
 
 
 @dataclass
@@ -116,11 +116,18 @@ def viewer_keys(s: Scenario3d, k: int) -> tuple[str, str]:
 
 
 def load_scenario(path, *, override_text: str | None = None) -> "Scenario | Scenario3d":
-    """Read, type and validate a scenario; `override_text` is YAML merged on top (`--scenario-text`).
+    """Read, type and validate a scenario; `override_text` is YAML merged on top (`--scenario-text`). Every
+    problem of the file is raised at once (`read_scenario`)."""
+    scenario, problems = read_scenario(path, override_text=override_text)
+    raise_problems(problems)
+    return scenario
 
-    A file with an `environment` key is a 3D scenario (`Scenario3d`), otherwise the 2D one of Sec. VI-A.
-    """
-    from .scenario_checks import validate, validate3d
+
+def read_scenario(path, *, override_text: str | None = None) -> "tuple[Scenario | Scenario3d, list]":
+    """The scenario, each bad value at its default, and the file's problems (ConfigErrors), all in one pass;
+    a file that does not parse raises. A file with an `environment` key is a 3D scenario (`Scenario3d`),
+    otherwise the 2D one of Sec. VI-A."""
+    from .scenario_checks import scene_sound, validate, validate3d
 
     data = read_yaml(path)
     if data is None:
@@ -147,14 +154,13 @@ def load_scenario(path, *, override_text: str | None = None) -> "Scenario | Scen
         scenario3d.viewers_given = bool(scenario3d.viewers)
         if scenario3d.viewers and ({"virtual_camera", "region"} & set(data)):
             problems.append(ConfigError(path, "viewers", "give either viewers or virtual_camera and region, not both"))
-        validate3d(scenario3d, file=path, earlier=problems)
+        problems = validate3d(scenario3d, file=path, earlier=problems)
         for cam in [r.camera for r in scenario3d.fleet] + [v.camera for v in scenario3d.viewers]:
-            if not isinstance(cam.fov_deg, list):  # one horizontal angle: the vertical one from the aspect
+            if not isinstance(cam.fov_deg, list) and scene_sound(problems):  # one horizontal angle: the vertical one from the aspect
                 cam.fov_deg = [cam.fov_deg, vertical_fov_deg(cam.fov_deg, cam.resolution, cam.pixel_size)]
-        return scenario3d
+        return scenario3d, problems
     scenario = finite(load_typed(Scenario, data, file=path, problems=problems))
-    validate(scenario, file=path, earlier=problems)
-    return scenario
+    return scenario, validate(scenario, file=path, earlier=problems)
 
 
 def scenario_summary(s) -> str:

@@ -1,5 +1,5 @@
 """Validation of a loaded scenario: the checks its types cannot express, each problem reported through
-`need(...)` as "FILE: key.path: problem" and all of them raised at once (`twin check` prints every one).
+`need(...)` as "FILE: key.path: problem"; the validators return them all (`twin check` prints every one).
 
 Apart from the dataclasses (scenario.py) so that the data reads as a plain specification and the rules on its
 values sit in one place; `load_scenario` calls `validate` or `validate3d` once, on every file it loads.
@@ -15,8 +15,17 @@ from .typed_yaml import Checks
 ALGORITHMS = ("cc", "glob", "dgc", "greedy")
 
 
-def validate(s: Scenario, *, file, earlier=()) -> None:
-    """The checks types cannot express; raises every problem found (with the loader's, `earlier`), each a
+SCENE_KEYS = ("environment", "fleet", "virtual_camera", "region", "viewers")  # what the geometry is built from
+
+
+def scene_sound(problems: list) -> bool:
+    """Can the scene's geometry be built and checked (starts, region) despite the file's problems: none is in
+    the keys it is built from (a bad value there would be checked at its default)?"""
+    return not any(p.key.split(".")[0].split("[")[0] in SCENE_KEYS for p in problems)
+
+
+def validate(s: Scenario, *, file, earlier=()) -> list:
+    """The checks types cannot express; returns every problem found (with the loader's, `earlier`), each a
     ConfigError naming the key. A check that needs another's value to be sound runs only when that one passed."""
     from .placement.polygon2d import polygon_problems
 
@@ -47,7 +56,7 @@ def validate(s: Scenario, *, file, earlier=()) -> None:
     o = s.optimiser
     need(o.algorithm in ALGORITHMS, "optimiser.algorithm", f"must be one of {', '.join(ALGORITHMS)}, got {o.algorithm!r}")
     optimiser_checks(o, need)
-    need.done()
+    return need.found
 
 
 def optimiser_checks(o: OptimiserSpec, need) -> None:
@@ -74,8 +83,8 @@ def optimiser_checks(o: OptimiserSpec, need) -> None:
 ROBOT_TYPES = ("ground", "aerial")
 
 
-def validate3d(s: Scenario3d, *, file, earlier=()) -> None:
-    """The checks types cannot express, for a 3D scenario (files are checked when the diagram is built); raises
+def validate3d(s: Scenario3d, *, file, earlier=()) -> list:
+    """The checks types cannot express, for a 3D scenario (files are checked when the diagram is built); returns
     every problem found, with the loader's (`earlier`), as `validate` does."""
     need = Checks(file, earlier)
     the_viewers(s)
@@ -159,4 +168,4 @@ def validate3d(s: Scenario3d, *, file, earlier=()) -> None:
     need(ms.map_density_margin >= 1.0, "mission.map_density_margin", f"must be >= 1, got {ms.map_density_margin}")
     need(ms.lidar_height is None or 0 < ms.lidar_height < 0.5, "mission.lidar_height",
          f"must be null or within the ground robot's body (0, 0.5) m, got {ms.lidar_height}")
-    need.done()
+    return need.found

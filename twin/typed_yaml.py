@@ -45,7 +45,7 @@ class ConfigErrors(ConfigError):
 class Checks:
     """`need(ok, key, problem)` for validators: collects a ConfigError for each check that fails (starting from
     `earlier` ones, e.g. the loader's) and returns ok, so that a check that depends on another can be skipped;
-    `done()` raises what was found."""
+    `found` is what was found."""
 
     def __init__(self, file, earlier=()):
         self.file, self.found = file, list(earlier)
@@ -57,9 +57,6 @@ class Checks:
         if not ok and not any(key == u or key.startswith((u + ".", u + "[")) for u in self.unsound):
             self.found.append(ConfigError(self.file, key, problem))
         return ok
-
-    def done(self) -> None:
-        raise_problems(self.found)
 
 
 def infinite_values(obj, key: str = ""):
