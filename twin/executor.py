@@ -50,7 +50,8 @@ def call(fn, job):
 
 class RayExecutor:
     """Jobs as Ray tasks of one CPU each. `address` None starts a local Ray with `jobs` CPUs (all of them if
-    None) and stops it after the sweep; an address ("auto", "ray://host:10001") joins a running cluster.
+    None) and stops it after the sweep; an address ("auto", "HOST:6379", "ray://HOST:10001") joins a running
+    cluster, with its token where the cluster asks for one (Ray's RAY_AUTH_TOKEN or ~/.ray/auth_token).
 
     Nothing relies on a shared disk: Ray's runtime_env ships the repository (`working_dir`, without the venv,
     git and run folders) to every worker, and `ships_files` tells `experiments.run_jobs` to pack each job's
@@ -69,9 +70,13 @@ class RayExecutor:
             return
         started = not ray.is_initialized()
         if started:
-            ray.init(address=self.address, num_cpus=self.jobs if self.address is None else None,
-                     runtime_env={"working_dir": str(ROOT), "excludes": NOT_SHIPPED},
-                     include_dashboard=False, log_to_driver=False, configure_logging=False)
+            try:  # "local": a new Ray of our own, even where `ray start` left a cluster for None to join
+                ray.init(address=self.address or "local", num_cpus=self.jobs if self.address is None else None,
+                         runtime_env={"working_dir": str(ROOT), "excludes": NOT_SHIPPED},
+                         include_dashboard=False, log_to_driver=False, configure_logging=False)
+            except ConnectionError as e:  # no cluster there, or its token (Ray's own text says where to put it)
+                from .typed_yaml import ConfigError
+                raise ConfigError("--address", self.address or "local", f"cannot join Ray: {e}") from None
         try:
             task = ray.remote(num_cpus=1, max_retries=0)(call)
             pending = {task.remote(fn, job): job for job in jobs}
