@@ -141,21 +141,6 @@ def test_a_resting_species_wakes_only_for_a_change_it_can_feel():
     assert not c.resting
 
 
-def test_no_species_rests_while_the_network_breaks_constraint_6():
-    """Two cameras over one patch each contribute 0 (eq. 11), under T_c = 1/12: resting beside a frozen twin, a
-    species could never leave, so all wake. Three cameras over three patches meet (6) and stay resting."""
-    t = sensor_type()
-    over = lambda k: (t, np.array([*PATCHES[k], 1.5, 0.0]))  # noqa: E731
-    for ks, feasible in (([0, 0, 1], False), ([0, 1, 2], True)):
-        cc = CooperativeCMA(NPDEEvaluator(patches_region(PATCHES)), [t], CCConfig(), seed=0,
-                            initial_params=[over(k) for k in ks])
-        cc.begin()
-        for sp in cc.population:
-            sp.resting = True
-        cc._wake_if_infeasible()
-        assert [sp.resting for sp in cc.population] == [feasible] * 3
-
-
 def test_resting_species_cost_nothing_and_the_layout_is_as_good():
     """Three cameras over three 2 m squares 4 m apart, each larger than what one camera covers at the density:
     each converges to its own local optimum, with error left. Resting, each stops costing densities there,

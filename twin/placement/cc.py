@@ -14,7 +14,7 @@ import numpy as np
 
 from .cc_species import CCConfig, Species, SpeciesPool, rest_generations  # callers import them from here too
 from .cmaes import success_target
-from .cost import CachedNetwork, NPDEEvaluator, contribution_threshold, satisfies_contribution_constraint
+from .cost import CachedNetwork, NPDEEvaluator, contribution_threshold
 from .incumbent import Incumbent
 from .result import PlacedSensor, PlacementResult
 from .species import SensorType
@@ -126,7 +126,6 @@ class CooperativeCMA(SpeciesPool):
         if current < self._best_network:
             self._best_network, self._since_best = current, min(self._since_best, 0)
         self._consider(current)
-        self._wake_if_infeasible()
         self.history.append([self.evaluations, min(self.best_npde, 1.0)])
         if self.on_iteration is not None:
             self.on_iteration(self)
@@ -201,17 +200,6 @@ class CooperativeCMA(SpeciesPool):
         """Drop one species (its representative proved unreachable); stagnation may add a new one later."""
         self._remove_species(sp)
         self.events.append((self.iteration, "remove", len(self.population), self.network_npde()))
-
-    def _wake_if_infeasible(self) -> None:
-        """Beyond the paper (with `rest`): no species rests while 𝔋 breaks (6). A newcomer beside a resting
-        species otherwise searches against a frozen partner: its contribution stays under T_c, it is removed at
-        the next stagnation (lines 16-17), another is added in its place, and the network never moves."""
-        if self.config.fixed_n or not any(s.resting for s in self.population):
-            return
-        threshold = contribution_threshold(self.config.contribution_factor, len(self.population))
-        if not satisfies_contribution_constraint(list(self.contributions().values()), threshold):
-            for sp in self.population:
-                sp.resting, sp.failed = False, 0
 
     def _consider(self, current: float) -> bool:
         """Beyond the paper's bookkeeping: every network 𝔋 that is scored (line 14, and after lines 16-17 and
