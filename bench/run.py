@@ -1,6 +1,7 @@
 """`make bench`: speed figures (not tests). Prints evaluations per second with and without the cache of
 representatives' densities, their ratio, the evaluator's paths beside the ray-casting limit, one known-map
-museum run, one closed-loop museum and building run each (with where the time went), the building's bound,
+museum run, one closed-loop museum and building run each (with where the time went), the guard's map check
+at one capture beside the map-wide trees it replaced, the building's bound,
 and the wall time of one Table I CC run per density.
 
 Usage: python bench/run.py [--quick]
@@ -196,6 +197,38 @@ def bench_bound(seed: int = 0, per_type: int = 300) -> None:
           f"({'optimal' if out['optimal'] else 'stopped'}), bound over these candidates {out['bound']:.4f}")
 
 
+def bench_guard(voxels: int = 100_000, robots: int = 8, resolution: float = 0.1) -> None:
+    """The guard's map check at one capture (`guard.blocked_ahead` for each moving robot) beside the map-wide
+    KD-trees it replaced (one per robot kind, built from every voxel at each capture, then queried)."""
+    from types import SimpleNamespace
+
+    from scipy.spatial import cKDTree
+
+    from twin.mission.guard import blocked_ahead, obstacle_points
+    from twin.motion.trajectory import trapezoid_trajectory
+    rng = np.random.default_rng(0)
+    occupied = (np.floor(rng.uniform([-10, -10, 0], [10, 10, 3], (voxels, 3)) / resolution) + 0.5) * resolution
+    paths = [trapezoid_trajectory([rng.uniform(-8, 8, 2), rng.uniform(-8, 8, 2)], v_max=0.4, a_max=0.5,
+                                  yaw_start=0.0, yaw_goal=0.0, yaw_rate_max=1.0) for _ in range(robots)]
+    r = SimpleNamespace(kind="ground", spec=SimpleNamespace(clearance=0.1))
+
+    def local():
+        points = obstacle_points(occupied, resolution)["ground"]
+        return [blocked_ahead(r, p, 0.0, points, resolution) for p in paths]
+
+    def map_wide():
+        points = obstacle_points(occupied, resolution)
+        trees = {k: cKDTree(v) for k, v in points.items()}
+        need = 0.2 + 0.05 + 0.5 * resolution
+        return [bool((trees["ground"].query(p.values(np.arange(0.0, p.end_time(), 0.1))[:, :2],
+                                            distance_upper_bound=need)[0] < need).any()) for p in paths]
+
+    assert local() == map_wide()  # the same answers
+    r_l, r_m = rate(local), rate(map_wide)
+    print(f"guard at one capture, {voxels:,} voxels, {robots} ground robots: per-path trees {1e3 / r_l:.1f} ms, "
+          f"map-wide trees {1e3 / r_m:.1f} ms, ratio {r_l / r_m:.1f}x")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--quick", action="store_true", help="only the evaluator figures")
@@ -203,6 +236,7 @@ def main() -> None:
     bench_cache()
     bench_evaluator()
     bench_3d_backends()
+    bench_guard()
     if not args.quick:
         bench_museum_run()
         bench_mission("museum", 600.0)
