@@ -458,3 +458,37 @@ def test_the_refinement_swaps_then_polishes_within_its_budget_and_only_when_the_
     fixed = refined(ev, dataclasses.replace(result, evaluations=4000), dataclasses.replace(o, fixed_n=True),
                     fleet=[t])  # a fixed n (no constraint 6) keeps its robots
     assert fixed.events[-1][1] == "polish" and len(fixed.sensors) == 2
+
+
+# --- robots of one kind and two mounts trading poses (polish.exchanges) ---------------------------------------
+
+def test_two_cameras_of_one_kind_trade_poses_that_no_continuous_move_reaches():
+    """A wide camera over a 0.4 m patch and a narrow one (half the field of view, the same density) over a
+    0.9 x 1.8 m patch 4 m away, which only the wide one covers whole: the polish alone cannot carry either
+    across, the exchange (`exchanges`) puts each over the patch it fits and the polish of it covers both."""
+    from twin.placement.polish import exchanges, polished_result
+    rng = np.random.default_rng(0)
+    small = np.column_stack([rng.uniform(-0.2, 0.2, (200, 2)), np.zeros(200)])
+    large = np.column_stack([4.0 + rng.uniform(-0.45, 0.45, 200), rng.uniform(-0.9, 0.9, 200), np.zeros(200)])
+    pts = np.vstack([small, large])
+    ev = NPDEEvaluator(Region(pts, np.tile([0.0, 0.0, 1.0], (400, 1)), np.full(400, DENSITY), area=1.78))
+    box = [(-0.5, -1.5), (4.5, -1.5), (4.5, 1.5), (-0.5, 1.5)]
+    wide, narrow = (DownwardCamera2D(c, ((-0.5, -1.5), (4.5, 1.5)), (0.1, 1.6), (1.0, 1.5), box, max_count=1,
+                                     name=n) for c, n in ((CAM, "wide"), (Camera(0.010, (10e-6, 10e-6), (20.0, 35.0)),
+                                                                          "narrow")))
+    layout = [PlacedSensor(wide, np.array([0.0, 0.0, 1.5, 0.0])), PlacedSensor(narrow, np.array([4.0, 0.0, 1.5, 0.0]))]
+    (traded,) = exchanges(layout)
+    assert [(s.sensor_type.name, s.params[0]) for s in traded] == [("wide", 4.0), ("narrow", 0.0)]
+    assert exchanges(layout[:1] + [PlacedSensor(wide, np.array([4.0, 0.0, 1.5, 0.0]))]) == []  # one type: none
+    result = _result_with(ev, wide, layout)
+    assert result.npde > 0.2  # the narrow camera sees about half the large patch
+    out = polished_result(ev, result, max_evaluations=3000, sigma0=STEP, patience=20, contribution_factor=0.25)
+    assert out.npde < 0.01 and sorted((s.sensor_type.name, round(s.params[0])) for s in out.sensors) == \
+        [("narrow", 0), ("wide", 4)]
+    # the polish and its one trade, each may overrun by a generation: 10 candidates of 2 sensors
+    assert out.npde == pytest.approx(score_layout(ev, out.sensors))
+    assert out.evaluations <= result.evaluations + 2 * 3000 + 2 * 10 * 2
+    from twin.placement.polish import polish_layout
+    assert polish_layout(ev, layout, sigma0=STEP, patience=20, max_evaluations=3000).npde > 0.2  # alone, it stays
+    capped = polished_result(ev, result, max_evaluations=2000, cap=3000, sigma0=STEP, patience=20)
+    assert capped.evaluations <= result.evaluations + 3000 + 2 * 10 * 2  # a user's budget holds the trades too

@@ -162,7 +162,8 @@ def refined(evaluator, result: PlacementResult, o, *, apart=None, fleet=(), seed
     Alg. 1 moves one sensor at a time, and where footprints meet two must move together). The polish's first
     step is Alg. 1's floor γ (where the species stopped shrinking), its patience Alg. 1's; the step spends at
     most as many densities again as Alg. 1 did (within `max_evaluations`; the polish checks between its
-    generations, so up to one generation more), half of it at most on the swap's candidates. Without a fleet (2D)
+    generations, so up to one generation more), half of it at most on the swap's candidates, and as much again
+    where robots of two types of one kind can trade poses (`polish.exchanges`). Without a fleet (2D)
     or without (6) (a fixed n) there is no swap. A result that met the target or is covered (within
     `covered_threshold` of it: the step never drops a sensor, so it cannot better the result), or has no
     incumbent, is returned as it is."""
@@ -179,8 +180,10 @@ def refined(evaluator, result: PlacementResult, o, *, apart=None, fleet=(), seed
     if fleet and factor is not None:
         result = swapped_result(evaluator, result, fleet, seed=seed, apart=apart, contribution_factor=factor,
                                 max_evaluations=left // 2)
-    return polished_result(evaluator, result, max_evaluations=left - (result.evaluations - start), apart=apart,
-                           sigma0=tuple(o.gamma), patience=o.patience, contribution_factor=factor, seed=seed)
+    cap = None if o.max_evaluations is None else o.max_evaluations - result.evaluations  # the trades' too
+    return polished_result(evaluator, result, max_evaluations=left - (result.evaluations - start), cap=cap,
+                           apart=apart, sigma0=tuple(o.gamma), patience=o.patience, contribution_factor=factor,
+                           seed=seed)
 
 
 def run_algorithm(problem: Problem2D, *, algorithm: str, seed: int, n: int | None = None,

@@ -15,6 +15,7 @@ Before it, `swap.py` re-chooses which poses the fleet holds; the polish then mov
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 import time
 from dataclasses import dataclass, field
@@ -129,14 +130,43 @@ def polish_layout(evaluator: NPDEEvaluator, layout: list[PlacedSensor], *, apart
     return Polished(out, best_f, evaluations, generations, history)
 
 
-def polished_result(evaluator: NPDEEvaluator, result: PlacementResult, **kwargs) -> PlacementResult:
+def exchanges(layout: list[PlacedSensor], apart=None) -> list[list[PlacedSensor]]:
+    """The layouts made from `layout` by two robots of one kind (one body) and of two types (two cameras or
+    mounts) trading poses, where each pose is in its new type's box and the layout still fits (`violations`).
+    Alg. 1 and the polish move robots continuously and keep them apart, so two robots side by side never trade
+    places: the order of mounts along a crowded front stays the one Alg. 1 first found."""
+    out = []
+    for i, j in itertools.combinations(range(len(layout)), 2):
+        a, b = layout[i], layout[j]
+        if a.sensor_type is b.sensor_type or a.sensor_type.kind != b.sensor_type.kind:
+            continue
+        new = list(layout)
+        new[i], new[j] = PlacedSensor(a.sensor_type, b.params), PlacedSensor(b.sensor_type, a.params)
+        types, params = [s.sensor_type for s in new], [np.asarray(s.params, float) for s in new]
+        boxed = all(np.all(t.periodic | ((t.lower <= q) & (q <= t.upper))) for t, q in zip(types, params))
+        if boxed and not violations(types, params, apart):
+            out.append(new)
+    return out
+
+
+def polished_result(evaluator: NPDEEvaluator, result: PlacementResult, *, max_evaluations: int | None = None,
+                    cap: int | None = None, **kwargs) -> PlacementResult:
     """`result` (CC's) with its layout polished (`polish_layout`, `kwargs`): evaluations, history and wall time
     go on from where CC stopped, and an event (iterations, "polish", sensors, NPDE after it) records the step.
-    A result without sensors (no incumbent) is returned as it is."""
+    Where two robots of the polished layout could trade poses (`exchanges`), each trade is polished too, with
+    an equal share of as many densities again (of what `cap` leaves, if less), and the best layout is kept. A
+    result without sensors (no incumbent) is returned as it is."""
     if not result.sensors:
         return result
     t0 = time.perf_counter()
-    p = polish_layout(evaluator, result.sensors, **kwargs)
+    p = polish_layout(evaluator, result.sensors, max_evaluations=max_evaluations, **kwargs)
+    more = max_evaluations if cap is None or max_evaluations is None else min(max_evaluations, cap - p.evaluations)
+    traded = exchanges(p.layout, kwargs.get("apart")) if more and more > 0 and p.npde < math.inf else []
+    for layout in traded:
+        q = polish_layout(evaluator, layout, max_evaluations=more // len(traded), **kwargs)
+        history = p.history + [[p.evaluations + e, min(f, p.npde)] for e, f in q.history[1:]]
+        p = dataclasses.replace(q if q.npde < p.npde else p, evaluations=p.evaluations + q.evaluations,
+                                history=history)
     better = p.npde < result.npde
     npde = p.npde if better else result.npde
     history = list(result.history) + went_on(result.evaluations, result.npde, p)
