@@ -55,7 +55,7 @@ def cmd_check(args) -> int:
     problem at once (`main` prints them); then say what a run can expect (`checks.report`)."""
     from .pipeline3d import build_problem3d
     from .scenario import Scenario3d, read_scenario, scenario_summary
-    from .scenario_checks import SCENE_KEYS, scene_sound
+    from .scenario_checks import SCENE_KEYS, in_scene, scene_sound
     from .typed_yaml import raise_problems
     scenario, problems = read_scenario(args.scenario, override_text=args.scenario_text)
     if isinstance(scenario, Scenario3d):
@@ -64,7 +64,7 @@ def cmd_check(args) -> int:
                 problem = build_problem3d(scenario, seed=scenario.seed, file=args.scenario)
             except ConfigError as e:
                 problems += e.problems
-        elif problems:
+        elif not all(map(in_scene, problems)):  # the other keys were checked: say why the scene waits
             print(f"twin: the scene (starts, region) is checked once {', '.join(SCENE_KEYS)} have no problem",
                   file=sys.stderr)
     raise_problems(problems)

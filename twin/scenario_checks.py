@@ -18,10 +18,15 @@ ALGORITHMS = ("cc", "glob", "dgc", "greedy")
 SCENE_KEYS = ("environment", "fleet", "virtual_camera", "region", "viewers")  # what the geometry is built from
 
 
+def in_scene(problem) -> bool:
+    """Is the problem in a key the scene's geometry is built from?"""
+    return problem.key.split(".")[0].split("[")[0] in SCENE_KEYS
+
+
 def scene_sound(problems: list) -> bool:
     """Can the scene's geometry be built and checked (starts, region) despite the file's problems: none is in
     the keys it is built from (a bad value there would be checked at its default)?"""
-    return not any(p.key.split(".")[0].split("[")[0] in SCENE_KEYS for p in problems)
+    return not any(map(in_scene, problems))
 
 
 def validate(s: Scenario, *, file, earlier=()) -> list:
