@@ -222,14 +222,15 @@ class Mission:
             self.motion.planner.no_path = set()
             moves = {name: s.params for name, s in goals.items()}
             moves.update(self._out_of_the_way(moves))
-            unreachable = [n for n in self.motion.move(moves) if n in goals]
+            unreachable = [n for n in self.motion.move(moves) if n in goals]  # map-blocked or held up
             lost_incumbent = False
             for name in unreachable:
                 r = self._by_name[name]
-                self.events.append({"t": round(self.t, 2), "event": "unreachable", "robot": name,
-                                    "goal": [round(float(v), 3) for v in goals[name].params]})
-                if name not in self.motion.planner.no_path:
-                    continue  # it could not be scheduled or waited too long: the pose itself may be fine
+                blocked = name in self.motion.planner.no_path  # by the map or a failed robot, for good
+                self.events.append({"t": round(self.t, 2), "event": "unreachable" if blocked else "not-reached",
+                                    "robot": name, "goal": [round(float(v), 3) for v in goals[name].params]})
+                if not blocked:
+                    continue  # robots held it up (no schedule, or it waited too long): the pose stays feasible
                 self.placement.blocked.setdefault(r.kind, []).append(goals[name].params[:-1].copy())
                 sp = species.get(id(goals[name]))
                 if sp is not None and sp in self.placement.cc.population:
@@ -248,7 +249,7 @@ class Mission:
                                 "wall_time_s": round(time.perf_counter() - self.t_wall0, 2),
                                 "cc_iterations": self.placement.cc.iteration, "cc_best_npde": self.placement.cc.best_npde,
                                 "npde_map": npde_map, "npde_true": npde_true,
-                                "robots": sorted(self.layout), "unreachable": unreachable,
+                                "robots": sorted(self.layout), "not_reached": unreachable,
                                 "map_occupied": len(self.map.occupied_keys())})
             self.log(f"  round {k + 1}: t={self.t:.0f} s, NPDE map {npde_map:.4f} / true {npde_true:.4f}, "
                      f"{len(self.layout)} robots, {time.perf_counter() - self.t_wall0:.0f} s wall")
