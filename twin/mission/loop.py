@@ -223,6 +223,8 @@ class Mission:
             moves = {name: s.params for name, s in goals.items()}
             moves.update(self._out_of_the_way(moves))
             unreachable = [n for n in self.motion.move(moves) if n in goals]  # map-blocked or held up
+            if last and unreachable:  # no round follows: the robots held up try again, now that the others moved
+                unreachable = [n for n in self.motion.move({n: moves[n] for n in unreachable}) if n in goals]
             lost_incumbent = False
             for name in unreachable:
                 r = self._by_name[name]
