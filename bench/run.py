@@ -197,17 +197,29 @@ def bench_bound(seed: int = 0, per_type: int = 300) -> None:
           f"({'optimal' if out['optimal'] else 'stopped'}), bound over these candidates {out['bound']:.4f}")
 
 
-def bench_guard(voxels: int = 100_000, robots: int = 8, resolution: float = 0.1) -> None:
+def bench_guard(robots: int = 8, pillars: int = 20, resolution: float = 0.1) -> None:
     """The guard's map check at one capture (`guard.blocked_ahead` for each moving robot) beside the map-wide
-    KD-trees it replaced (one per robot kind, built from every voxel at each capture, then queried)."""
+    KD-trees it replaced (one per robot kind, built from every voxel at each capture, then queried). The map:
+    a 20 m x 20 m room 3 m tall, its floor, walls and ceiling as voxels (about 100k), and a few pillars that
+    block some of the robots' random paths."""
     from types import SimpleNamespace
 
     from scipy.spatial import cKDTree
 
     from twin.mission.guard import blocked_ahead, obstacle_points
     from twin.motion.trajectory import trapezoid_trajectory
+    from twin.plant.bodies import ROBOT_RADIUS
     rng = np.random.default_rng(0)
-    occupied = (np.floor(rng.uniform([-10, -10, 0], [10, 10, 3], (voxels, 3)) / resolution) + 0.5) * resolution
+    c = np.arange(-10.0, 10.0, resolution) + 0.5 * resolution
+    z = np.arange(0.0, 3.0, resolution) + 0.5 * resolution
+    X, Y = np.meshgrid(c, c, indexing="ij")
+    slabs = [np.column_stack([X.ravel(), Y.ravel(), np.full(X.size, h)]) for h in (z[0], z[-1])]
+    A, Z = np.meshgrid(c, z, indexing="ij")
+    walls = [np.column_stack(cols) for w in (c[0], c[-1]) for cols in
+             ((np.full(A.size, w), A.ravel(), Z.ravel()), (A.ravel(), np.full(A.size, w), Z.ravel()))]
+    posts = [np.column_stack([np.full(z.size, x), np.full(z.size, y), z])
+             for x, y in np.round(rng.uniform(-7, 7, (pillars, 2)) / resolution) * resolution + 0.5 * resolution]
+    occupied = np.vstack(slabs + walls + posts)
     paths = [trapezoid_trajectory([rng.uniform(-8, 8, 2), rng.uniform(-8, 8, 2)], v_max=0.4, a_max=0.5,
                                   yaw_start=0.0, yaw_goal=0.0, yaw_rate_max=1.0) for _ in range(robots)]
     r = SimpleNamespace(kind="ground", spec=SimpleNamespace(clearance=0.1))
@@ -219,14 +231,15 @@ def bench_guard(voxels: int = 100_000, robots: int = 8, resolution: float = 0.1)
     def map_wide():
         points = obstacle_points(occupied, resolution)
         trees = {k: cKDTree(v) for k, v in points.items()}
-        need = 0.2 + 0.05 + 0.5 * resolution
+        need = ROBOT_RADIUS["ground"] + 0.5 * r.spec.clearance + 0.5 * resolution
         return [bool((trees["ground"].query(p.values(np.arange(0.0, p.end_time(), 0.1))[:, :2],
                                             distance_upper_bound=need)[0] < need).any()) for p in paths]
 
-    assert local() == map_wide()  # the same answers
+    answers = local()
+    assert answers == map_wide() and 0 < sum(answers) < robots  # the same answers, and not all alike
     r_l, r_m = rate(local), rate(map_wide)
-    print(f"guard at one capture, {voxels:,} voxels, {robots} ground robots: per-path trees {1e3 / r_l:.1f} ms, "
-          f"map-wide trees {1e3 / r_m:.1f} ms, ratio {r_l / r_m:.1f}x")
+    print(f"guard at one capture, a room of {len(occupied):,} voxels, {robots} ground robots ({sum(answers)} "
+          f"blocked): per-path trees {1e3 / r_l:.1f} ms, map-wide trees {1e3 / r_m:.1f} ms, ratio {r_l / r_m:.1f}x")
 
 
 def main() -> None:

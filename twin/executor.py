@@ -76,7 +76,8 @@ class RayExecutor:
                          include_dashboard=False, log_to_driver=False, configure_logging=False)
             except ConnectionError as e:  # no cluster there, or its token (Ray's own text says where to put it)
                 from .typed_yaml import ConfigError
-                raise ConfigError("--address", self.address or "local", f"cannot join Ray: {e}") from None
+                key, what = ("--address", self.address) if self.address else ("--executor", "ray")
+                raise ConfigError(key, what, f"cannot join Ray: {e}") from None
         try:
             task = ray.remote(num_cpus=1, max_retries=0)(call)
             pending = {task.remote(fn, job): job for job in jobs}

@@ -156,7 +156,8 @@ def read_scenario(path, *, override_text: str | None = None) -> "tuple[Scenario 
             problems.append(ConfigError(path, "viewers", "give either viewers or virtual_camera and region, not both"))
         problems = validate3d(scenario3d, file=path, earlier=problems)
         for cam in [r.camera for r in scenario3d.fleet] + [v.camera for v in scenario3d.viewers]:
-            if not isinstance(cam.fov_deg, list) and scene_sound(problems):  # one horizontal angle: the vertical one from the aspect
+            # one horizontal angle: the vertical one from the aspect (once the camera's values are sound)
+            if not isinstance(cam.fov_deg, list) and scene_sound(problems):
                 cam.fov_deg = [cam.fov_deg, vertical_fov_deg(cam.fov_deg, cam.resolution, cam.pixel_size)]
         return scenario3d, problems
     scenario = finite(load_typed(Scenario, data, file=path, problems=problems))

@@ -57,8 +57,8 @@ def obstacle_points(occupied: np.ndarray, resolution: float) -> dict:
 def blocked_ahead(r, traj, t: float, points: np.ndarray, resolution: float, *, dt: float = 0.1) -> bool:
     """Does the rest of `traj` from t bring the robot's body within half its clearance of a mapped obstacle
     (`obstacle_points` of its kind)? Voxel centres lie half a voxel inside the surface they stand for. Only
-    the voxels in the path's box grown by that distance can be that close, so the tree holds those alone (the
-    map's whole tree at each capture cost 130 ms at 100k voxels)."""
+    the voxels in the path's box grown by that distance can be that close, so the tree holds those alone
+    (`make bench` times it beside a tree over the whole map)."""
     ts = np.arange(t, traj.end_time(), dt)
     if not len(ts) or not len(points):
         return False

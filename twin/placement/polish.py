@@ -161,7 +161,7 @@ def polished_result(evaluator: NPDEEvaluator, result: PlacementResult, *, max_ev
     t0 = time.perf_counter()
     p = polish_layout(evaluator, result.sensors, max_evaluations=max_evaluations, **kwargs)
     more = max_evaluations if cap is None or max_evaluations is None else min(max_evaluations, cap - p.evaluations)
-    traded = exchanges(p.layout, kwargs.get("apart")) if more and more > 0 and p.npde < math.inf else []
+    traded = exchanges(p.layout, kwargs.get("apart")) if more is not None and more > 0 and p.npde < math.inf else []
     for layout in traded:
         q = polish_layout(evaluator, layout, max_evaluations=more // len(traded), **kwargs)
         history = p.history + [[p.evaluations + e, min(f, p.npde)] for e, f in q.history[1:]]
