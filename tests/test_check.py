@@ -152,17 +152,17 @@ def test_check_lists_the_files_and_the_scenes_problems_in_one_pass(tmp_path, cap
     assert any("is checked once" in line for line in err)
 
 
-def test_check_gives_the_fleets_bound_and_says_when_the_target_is_out_of_reach(tmp_path, capsys):
+def test_check_gives_the_candidates_bound_and_says_when_the_target_lies_under_it(tmp_path, capsys):
     data = yaml.safe_load((ROOT / "scenarios/single_picture.yaml").read_text())
     data["environment"]["models"][0]["file"] = str(ROOT / "models/single_picture/single_picture.sdf")
     data["region"]["samples"] = 300
     png = tmp_path / "free.png"
     assert main(["check", str(write(tmp_path, data)), "--bound-candidates", "100", "--free-space", str(png)]) == 0
     out = capsys.readouterr().out
-    assert "bound: no layout of this fleet gets below NPDE 0.0000" in out and "reach" not in out
+    assert "per robot type gets below NPDE 0.0000" in out and "lies under" not in out
     assert png.stat().st_size > 10_000
     data["region"]["density"] = 5e6  # 5 Mpx/m²: a Kinect gives that only nearer than its 0.5 m minimum range
     assert main(["check", str(write(tmp_path, data)), "--bound-candidates", "100"]) == 0
     out = capsys.readouterr().out
     bound = float(out.split("gets below NPDE ")[1].split()[0])
-    assert bound > 0.9 and "the target 0.01 is out of this fleet's reach" in out  # no pose within 0.5 m gives it
+    assert bound > 0.9 and "the target 0.01 lies under this bound" in out  # no pose within 0.5 m gives it

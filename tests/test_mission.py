@@ -285,3 +285,21 @@ def test_a_robot_that_still_stands_at_its_layout_pose_keeps_it_when_a_new_goal_f
     assert set(mission._layout_after_move(goals, unreachable=[])) == {a.name, b.name}
     a.alive = False
     assert set(mission._layout_after_move(goals, unreachable=[])) == {b.name}
+
+
+def test_two_pairs_of_ground_robots_that_swap_places_all_get_there():
+    # two cycles of goals at once (the car door's crowded front asked for this): each needs one robot aside;
+    # with one cycle broken, the other pair stays put, since alone neither robot of a pair can move
+    from twin.pipeline3d import build_problem3d
+    from twin.scenario import load_scenario
+    problem = build_problem3d(load_scenario(MUSEUM, override_text="{region: {samples: 200}}"), seed=0)
+    mission = Mission(problem, seed=0)
+    mission.capture()
+    g = [r for r in mission.robots if r.kind == "ground"][:4]
+    goals = {g[0].name: g[1].q.copy(), g[1].name: g[0].q.copy(), g[2].name: g[3].q.copy(), g[3].name: g[2].q.copy()}
+    assert mission.motion.move(goals) == []
+    for name, goal in goals.items():
+        np.testing.assert_allclose(mission.motion.by_name[name].q[:2], goal[:2], atol=0.01)
+    cycles = [e for e in mission.events if e["event"] == "goal-cycle"]
+    assert sorted(sorted(e["robots"]) for e in cycles) == [sorted(goals)[:2], sorted(goals)[2:]]
+    assert mission.world.collisions == {"robot_environment": 0, "robot_robot": 0}

@@ -32,10 +32,12 @@ def report(problem, *, bound_candidates: int = 500, free_space=None) -> list[str
     if bound_candidates:
         b = fleet_bound(p, candidates=bound_candidates, time_limit=60.0)
         target = scenario.optimiser.target_npde
-        lines.append(f"bound: no layout of this fleet gets below NPDE {b['bound_npde']:.4f} on these samples (best "
-                     f"layout found {b['layout_npde']:.4f}, {bound_candidates} candidate poses per robot type)" +
+        lines.append(f"bound: no layout made of {bound_candidates} candidate poses per robot type gets below NPDE "
+                     f"{b['bound_npde']:.4f} on these samples (the best of them {b['layout_npde']:.4f}); the "
+                     "optimiser is not held to these poses and may do better" +
                      ("" if target is None or b["bound_npde"] <= target else
-                      f"; the target {target} is out of this fleet's reach: add robots or lower region.density"))
+                      f"; the target {target} lies under this bound: if more candidates (--bound-candidates) do "
+                      "not lower it, add robots or lower region.density"))
     if free_space:
         draw_free_space(p, free_space)
         lines.append(f"free space: {free_space}")

@@ -36,7 +36,7 @@ from .faults import Faults
 from .motion import FleetMotion
 from .placement_round import MissionError, PlacementRound
 from .record import draw_map_view, map_classes
-from .world import FleetRobot, Timings, World, at_pose
+from .world import HOLD_TOL, FleetRobot, Timings, World, at_pose
 
 
 import logging  # noqa: E402
@@ -80,8 +80,9 @@ class Mission:
         self.meshcat = meshcat
         self.live = live and meshcat is not None
         # goals far enough apart for one robot to be planned with the other standing there (the planning world
-        # has standing robots' exact shapes; 1 cm to spare)
-        self._apart_rule = KeepApart(self.scenario, extra=0.01)
+        # has standing robots' exact shapes; 1 cm to spare), anywhere within HOLD_TOL of its pose: a robot that
+        # stands that near holds it, and at the bare distance its neighbour could not make a 1 cm move
+        self._apart_rule = KeepApart(self.scenario, extra=0.01 + HOLD_TOL)
         self.motion = FleetMotion(problem, self.world, self.map, rng=self.rng, events=self.events,
                                   timings=self.timings, apart_rule=self._apart_rule, on_capture=self._sense,
                                   on_step=self._inject_faults, homes=self._home,
@@ -223,8 +224,6 @@ class Mission:
             moves = {name: s.params for name, s in goals.items()}
             moves.update(self._out_of_the_way(moves))
             unreachable = [n for n in self.motion.move(moves) if n in goals]  # map-blocked or held up
-            if last and unreachable:  # no round follows: the robots held up try again, now that the others moved
-                unreachable = [n for n in self.motion.move({n: moves[n] for n in unreachable}) if n in goals]
             lost_incumbent = False
             for name in unreachable:
                 r = self._by_name[name]

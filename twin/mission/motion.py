@@ -41,15 +41,15 @@ class FleetMotion:
 
     def move(self, goals: dict[str, np.ndarray], *, one_by_one: bool = True, break_cycles: bool = True) -> list[str]:
         """Drive/fly the robots to `goals` (robot -> params) at once; returns the robots that could not get there.
-        Robots that could not be scheduled with the others then go one at a time (`one_by_one`), each around the
-        others where they stand: slower, but a tight formation that must reshuffle gets there. A cycle of goals
-        (each where the next robot stands, `goal_cycle`) is broken first: one of its robots waits aside
-        (`FleetPlanner.parker`) while the others move, then goes (`break_cycles`)."""
-        if break_cycles and (wait := self.planner.parker(goals)) is not None:
-            parker, place = wait
-            failed = self.move({**goals, parker: place}, one_by_one=one_by_one, break_cycles=False)
-            return [n for n in failed if n != parker] + \
-                self.move({parker: goals[parker]}, one_by_one=one_by_one, break_cycles=False)
+        Cycles of goals (each where the next robot stands, `goal_cycle`) are broken first: one robot of each
+        waits aside (`FleetPlanner.parkers`) while the others move, then goes (`break_cycles`). Robots that were
+        held up (no start delay fitted them in, or only other robots were in the way) then go again, now that
+        the others stand at their goals (`one_by_one`): together, with the cycles among them broken, and then
+        one at a time around the rest; while each pass gets one of them there."""
+        if break_cycles and (parked := self.planner.parkers(goals)):
+            failed = self.move({**goals, **parked}, one_by_one=one_by_one, break_cycles=False)
+            return [n for n in failed if n not in parked] + \
+                self.move({n: goals[n] for n in parked}, one_by_one=one_by_one, break_cycles=False)
         static = tuple(r for r in self.robots if r.name not in goals)  # parked robots are obstacles
         # robots at their goals already stay: paths keep off them where they can (exactly: the schedule)
         there = {n for n, g in goals.items() if at_pose(self.by_name[n].q, g)}
@@ -60,18 +60,17 @@ class FleetMotion:
             self._draw_paths(trajs)
         failed += self._drive(trajs)
         self.on_capture()
-        if one_by_one and waiting and not self.out_of_time:
-            for _ in range(2):  # two passes: one robot's move may free another's way
-                progress = False
-                for name in list(waiting):
-                    if self.by_name[name].alive and name not in self.planner.no_path and \
-                            not self.move({name: goals[name]}, one_by_one=False):
-                        waiting.remove(name)
-                        failed.remove(name)
-                        progress = True
-                        self._event("moved-alone", name)
-                if not progress or not waiting:
-                    break
+        while one_by_one and not self.out_of_time and \
+                (waiting := [n for n in waiting if self.by_name[n].alive and n not in self.planner.no_path]):
+            left = self.move({n: goals[n] for n in waiting}, one_by_one=False) if len(waiting) > 1 else waiting
+            for name in [n for n in left if self.by_name[n].alive and n not in self.planner.no_path]:
+                if not self.out_of_time and not self.move({name: goals[name]}, one_by_one=False):
+                    left = [n for n in left if n != name]
+                    self._event("moved-alone", name)
+            failed = [n for n in failed if n not in waiting or n in left]
+            if len(left) == len(waiting):
+                break
+            waiting = left
         return failed
 
     def _arrange(self, goals: dict, static: tuple, standing: tuple) -> tuple[dict, list, list]:

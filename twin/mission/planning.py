@@ -122,21 +122,27 @@ class FleetPlanner:
                 return place
         return None
 
-    def parker(self, goals: dict) -> tuple[str, np.ndarray] | None:
-        """A robot of a cycle of `goals` and a place where it can wait (`aside`: apart from every other robot and
-        goal). None when there is no cycle or no such place."""
+    def parkers(self, goals: dict) -> dict[str, np.ndarray]:
+        """One robot of each cycle of `goals` and a place where it can wait (`aside`: apart from every other
+        robot and goal), {name: place}. Each parked robot's goal becomes its place, which breaks its cycle; a
+        cycle none of whose robots has such a place stays."""
         by_name, apart = self.by_name, self.apart_rule.kinds_apart
-        cycle = goal_cycle(goals, lambda a, b: not apart(by_name[a].kind, goals[a], by_name[b].kind, by_name[b].q))
-        for name in cycle:
-            r = by_name[name]
-            avoid = [(o.kind, o.q) for o in self.robots if o is not r] + \
-                [(by_name[n].kind, g) for n, g in goals.items() if n != name]
-            place = self.aside(r, avoid)
-            if place is not None:
-                self.events.append({"t": round(self.world.t, 2), "event": "goal-cycle", "robots": cycle,
-                                    "waits": name, "at": [round(float(v), 3) for v in place]})
-                return name, place
-        return None
+        goals, parked, hopeless = dict(goals), {}, set()
+        while cycle := goal_cycle({n: g for n, g in goals.items() if n not in hopeless},
+                                  lambda a, b: not apart(by_name[a].kind, goals[a], by_name[b].kind, by_name[b].q)):
+            for name in cycle:
+                r = by_name[name]
+                avoid = [(o.kind, o.q) for o in self.robots if o is not r] + \
+                    [(by_name[n].kind, g) for n, g in goals.items() if n != name]
+                place = self.aside(r, avoid)
+                if place is not None:
+                    self.events.append({"t": round(self.world.t, 2), "event": "goal-cycle", "robots": cycle,
+                                        "waits": name, "at": [round(float(v), 3) for v in place]})
+                    parked[name] = goals[name] = place
+                    break
+            else:
+                hopeless.update(cycle)
+        return parked
 
     def plan_all(self, goals: dict, static: tuple, standing: tuple = ()) -> tuple[dict, list]:
         """A trajectory for each robot of `goals` (in order) on the map, with the `static` robots as obstacles;
