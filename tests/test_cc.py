@@ -354,8 +354,9 @@ def _over(t, patches):
 
 def _result_with(ev, t, layout):
     """A CC result on `ev` whose incumbent is `layout`."""
+    npde = score_layout(ev, layout)
     return dataclasses.replace(CooperativeCMA(ev, [t], CCConfig(stop=StopCriteria(patience=5)), seed=0).run(),
-                               sensors=layout, npde=score_layout(ev, layout))
+                               sensors=layout, npde=npde, lowest=(npde, layout))
 
 
 @pytest.mark.parametrize("p", [np.inf, 2.0])

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from twin.mission import useful_poses
-from twin.pipeline import (OUT_OF_SAMPLE, build_problem, out_of_sample_npde, polygon_samples, shortfall_warnings,
-                           summary_npde)
+from twin.commands import summary_npde
+from twin.pipeline import OUT_OF_SAMPLE, build_problem, out_of_sample_npde, polygon_samples, shortfall_warnings
 from twin.placement.result import PlacedSensor, score_layout
 from twin.scenario import load_scenario
 

@@ -368,15 +368,16 @@ def test_the_building_polish_improves_cc_and_keeps_robots_free_and_apart():
         "patience: 15}}"))
     problem = build_problem3d(scenario, seed=0)
     r = run_placement3d(problem, algorithm="cc", seed=0)
-    polish = [e for e in r.events if e[1] == "polish"]
-    assert len(polish) == 1 and r.events[-1] == polish[0]  # the swap, then the polish in what is left
-    assert [e[1] for e in r.events[-2:]] == ["swap", "polish"]
+    steps = [e[1] for e in r.events if e[1] in ("swap", "polish", "mend")]
+    mended = steps == ["swap", "polish", "mend"]  # Alg. 1's lowest network broke (6): polished too
+    assert mended or steps == ["swap", "polish"]  # the swap, then the polish in what is left
     before = [e for e in r.events if e[1] == "best"][-1][3]  # CC's incumbent
     assert r.npde <= before  # never worse (with Alg. 1's finer floor, CC leaves it little here: 0.3903 both)
     assert r.evaluations == r.history[-1][0] and r.history[-1][1] == r.npde
     cc_spent = r.history[r.iterations - 1][0]  # Alg. 1's own evaluations, its last iteration's entry
-    # the budget is shared (checked once per generation): the step spends at most as much again as Alg. 1 did
-    assert cc_spent < r.evaluations <= min(12000, 2 * cc_spent) + 13 * 8
+    # the budget is shared (checked once per generation): the step spends at most as much again as Alg. 1 did,
+    # and the mend as much again
+    assert cc_spent < r.evaluations <= min(12000, (2 + mended) * cc_spent) + (1 + mended) * 13 * 8
     from twin.placement.result import PlacedSensor, score_layout
     assert score_layout(problem.evaluator, r.sensors) == pytest.approx(r.npde)
     from twin.placement.apart import close_pairs
@@ -412,3 +413,23 @@ def test_the_building_polish_improves_cc_and_keeps_robots_free_and_apart():
     assert f.npde == pytest.approx(score_layout(problem.evaluator, f.sensors))
 
 
+
+
+def test_the_lowest_network_that_broke_constraint_6_is_polished_until_it_meets_it():
+    # The warehouse, seed 1: every 3-robot network Alg. 1 scores has a third robot under T_c = 1/12 (with two
+    # robots at 0.07 no third can remove 1/12 of the error by itself), so the incumbent stays the pair. The
+    # refinement polishes Alg. 1's lowest network too, with (6)'s shortfall as a penalty, and keeps it only once
+    # every robot meets (6).
+    from twin.placement.cost import contribution_threshold
+    from twin.placement.result import score_layout
+    scenario = load_scenario(ROOT / "scenarios/warehouse.yaml")
+    problem = build_problem3d(scenario, seed=1)
+    r = run_placement3d(problem, algorithm="cc", seed=1)
+    pair = [e for e in r.events if e[1] == "best"][-1]  # CC's incumbent
+    mended = r.events[-1]
+    assert mended[1] == "mend"
+    assert pair[2] < mended[2] == len(r.sensors)  # more robots than the incumbent: the lowest network's
+    assert r.npde == mended[3] < pair[3] - 0.01  # at least a point of NPDE better
+    assert score_layout(problem.evaluator, r.sensors) == pytest.approx(r.npde)
+    t_c = contribution_threshold(scenario.optimiser.contribution_factor, len(r.sensors))
+    assert all(s.contribution >= t_c for s in r.sensors)

@@ -8,6 +8,14 @@ from pathlib import Path
 from .typed_yaml import ConfigError
 
 
+def summary_npde(rec: dict) -> str:
+    """The CLI's NPDE figure: `NPDE 0.0012 (out of sample 0.0031, 10000 fresh samples)`."""
+    text = f"NPDE {rec['npde']:.4f}"
+    if rec.get("npde_out_of_sample") is not None:
+        text += f" (out of sample {rec['npde_out_of_sample']:.4f}, {rec['samples_out_of_sample']} fresh samples)"
+    return text
+
+
 def _scenario(args):
     from .scenario import load_scenario
     return load_scenario(args.scenario, override_text=args.scenario_text)
@@ -91,7 +99,6 @@ def cmd_mission(args, scenario) -> int:
     """--map unknown | PATH.bt: the closed loop (twin/mission/); Ctrl-C writes what there is, marked incomplete."""
     from .mission import Mission, MissionError, parse_failures, write_mission_outputs
     from .perception.octomap_map import OccupancyMap
-    from .pipeline import summary_npde
     from .pipeline3d import build_problem3d
     seed = scenario.seed if args.seed is None else args.seed
     try:
@@ -138,7 +145,6 @@ def cmd_mission(args, scenario) -> int:
 def cmd_run3d(args, scenario) -> int:
     if args.map != "known":
         return cmd_mission(args, scenario)
-    from .pipeline import summary_npde
     from .outputs3d import live_updates, write_outputs3d
     from .pipeline3d import build_problem3d, run_placement3d
     from .plant.view import TwinView
@@ -159,7 +165,7 @@ def cmd_run3d(args, scenario) -> int:
 
 
 def cmd_run(args) -> int:
-    from .pipeline import build_problem, run_algorithm, summary_npde
+    from .pipeline import build_problem, run_algorithm
     from .scenario import Scenario3d
     scenario = _scenario(args)
     if isinstance(scenario, Scenario3d):
@@ -178,7 +184,7 @@ def cmd_run(args) -> int:
 
 
 def cmd_evaluate(args) -> int:
-    from .pipeline import build_problem, evaluate_layout, load_layout, summary_npde
+    from .pipeline import build_problem, evaluate_layout, load_layout
     from .scenario import Scenario3d
     scenario = _scenario(args)
     if isinstance(scenario, Scenario3d):

@@ -76,14 +76,6 @@ def npde_on(evaluator: NPDEEvaluator, sensors: list[PlacedSensor]) -> float:
     return evaluator.npde([s.as_sensor() for s in sensors])
 
 
-def summary_npde(rec: dict) -> str:
-    """The CLI's NPDE figure: `NPDE 0.0012 (out of sample 0.0031, 10000 fresh samples)`."""
-    text = f"NPDE {rec['npde']:.4f}"
-    if rec.get("npde_out_of_sample") is not None:
-        text += f" (out of sample {rec['npde_out_of_sample']:.4f}, {rec['samples_out_of_sample']} fresh samples)"
-    return text
-
-
 def shortfall_warnings(rec: dict, optimiser) -> list[str]:
     """What a run's result.json record falls short of, one line each: the target `optimiser.target_npde` missed
     by the (in-sample) NPDE, and every robot contributing less than T_c = contribution_factor / n (eq. 6, with the
@@ -156,20 +148,19 @@ def cc_config(scenario: Scenario) -> CCConfig:
 
 def refined(evaluator, result: PlacementResult, o, *, apart=None, fleet=(), seed: int = 0) -> PlacementResult:
     """Beyond the paper, the refinement step after Alg. 1 (`optimiser.refine`, on by default; BUILD_NOTES.md,
-    "Refinement and bounds"): given `fleet` (a 3D fleet's robot types) and constraint (6), which poses the robots hold is
-    chosen again by local search over candidate poses (`swap.swapped_result`: Alg. 1 keeps the places its species
-    first found); then the layout is polished by one CMA-ES over all its sensors (`polish.polished_result`:
-    Alg. 1 moves one sensor at a time, and where footprints meet two must move together). The polish's first
-    step is Alg. 1's floor γ (where the species stopped shrinking), its patience Alg. 1's; the step spends at
-    most as many densities again as Alg. 1 did (within `max_evaluations`; the polish checks between its
-    generations, so up to one generation more), half of it at most on the swap's candidates, and as much again
-    where robots of two types of one kind can trade poses (`polish.exchanges`). Without a fleet (2D)
-    or without (6) (a fixed n) there is no swap. A result that met the target or is covered (within
-    `covered_threshold` of it: the step never drops a sensor, so it cannot better the result), or has no
-    incumbent, is returned as it is."""
+    "Refinement and bounds"). Given `fleet` (a 3D fleet's robot types) and (6), which poses the robots hold is
+    chosen again over candidate poses (`swap.swapped_result`: Alg. 1 keeps the places its species first found);
+    then one CMA-ES polishes all the sensors at once (`polish.polished_result`: where footprints meet, two must
+    move together), from Alg. 1's floor γ, with Alg. 1's patience. It spends as many densities again as Alg. 1
+    did at most (within `max_evaluations`, checked between generations), half of it at most on the swap, and
+    as much again where robots of two types of one kind can trade poses (`polish.exchanges`). Where Alg. 1's
+    lowest network broke (6) and is below the polished incumbent, the polish starts from it too, with as much
+    again ("mend": its penalty, (6)'s shortfall, leads it to (6)). Without a fleet (2D) or (6) (a fixed n)
+    there is no swap. A result that met the target or is covered (`covered_threshold`: the step never drops a
+    sensor, so it cannot better it), or has no incumbent, is returned as it is."""
     if not o.refine or not result.sensors or result.stop_reason == "target" or \
             result.npde <= covered_threshold(o.target_npde, evaluator.region.size):
-        return result  # a covered layout ties with any better one, and the step never drops a sensor
+        return result
     left = result.evaluations if o.max_evaluations is None else \
         min(result.evaluations, o.max_evaluations - result.evaluations)  # one budget for Alg. 1 and the step
     if left <= 0:
@@ -180,10 +171,14 @@ def refined(evaluator, result: PlacementResult, o, *, apart=None, fleet=(), seed
     if fleet and factor is not None:
         result = swapped_result(evaluator, result, fleet, seed=seed, apart=apart, contribution_factor=factor,
                                 max_evaluations=left // 2)
+    kw = dict(apart=apart, sigma0=tuple(o.gamma), patience=o.patience, contribution_factor=factor, seed=seed)
     cap = None if o.max_evaluations is None else o.max_evaluations - result.evaluations  # the trades' too
-    return polished_result(evaluator, result, max_evaluations=left - (result.evaluations - start), cap=cap,
-                           apart=apart, sigma0=tuple(o.gamma), patience=o.patience, contribution_factor=factor,
-                           seed=seed)
+    out = polished_result(evaluator, result, max_evaluations=left - (result.evaluations - start), cap=cap, **kw)
+    if factor is not None and result.lowest and result.lowest[0] < out.npde - 1e-12:
+        cap = None if o.max_evaluations is None else o.max_evaluations - out.evaluations
+        out = polished_result(evaluator, out, start=result.lowest[1], step="mend", cap=cap, **kw,
+                              max_evaluations=left if cap is None else min(left, cap))
+    return out
 
 
 def run_algorithm(problem: Problem2D, *, algorithm: str, seed: int, n: int | None = None,

@@ -85,6 +85,7 @@ class CooperativeCMA(SpeciesPool):
         self.incumbent.reset()
         self._npde_by_iteration = [self.network_npde()]
         self._since_best, self._last_change, self.stop_reason = 0, 0, ""
+        self.lowest: tuple = ()  # (NPDE, layout) of that network, met (6) or not
         self._best_network = math.inf  # lowest NPDE of 𝔋 so far, feasible or not: the stop rule's "best solution"
 
     def step(self) -> bool:
@@ -125,6 +126,7 @@ class CooperativeCMA(SpeciesPool):
         self._since_best += 1
         if current < self._best_network:
             self._best_network, self._since_best = current, min(self._since_best, 0)
+            self.lowest = (current, self._placed())
         self._consider(current)
         self.history.append([self.evaluations, min(self.best_npde, 1.0)])
         if self.on_iteration is not None:
@@ -184,11 +186,12 @@ class CooperativeCMA(SpeciesPool):
             sp.resting, sp.failed = False, 0  # every fitness changed
         current = self.network_npde()
         self._npde_by_iteration[-1] = current
-        self._best_network = current
+        self._best_network, self.lowest = current, (current, self._placed())
         self.incumbent.rescore(evaluator, validation)
 
     def remove_species_of(self, sensor_type: SensorType, keep: int) -> None:
         """Keep at most `keep` species of a type (a robot of it failed): the least contributing ones go."""
+        self.lowest = ()  # it may hold a robot that is gone
         mine = [sp for sp in self.population if sp.type is sensor_type]
         contrib = self.contributions()
         gone = sorted(mine, key=lambda sp: contrib[sp.key])[:max(0, len(mine) - keep)]
@@ -198,6 +201,7 @@ class CooperativeCMA(SpeciesPool):
 
     def remove_species(self, sp: Species) -> None:
         """Drop one species (its representative proved unreachable); stagnation may add a new one later."""
+        self.lowest = ()  # it may hold the pose that proved unreachable
         self._remove_species(sp)
         self.events.append((self.iteration, "remove", len(self.population), self.network_npde()))
 
@@ -223,4 +227,4 @@ class CooperativeCMA(SpeciesPool):
         return PlacementResult(algorithm="cc", npde=self.best_npde, sensors=self.best_layout,
                                evaluations=self.evaluations, iterations=self.iteration,
                                wall_time_s=time.perf_counter() - self._t0, seed=self.seed, history=self.history,
-                               stop_reason=self.stop_reason, events=self.events)
+                               stop_reason=self.stop_reason, events=self.events, lowest=self.lowest)

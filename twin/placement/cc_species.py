@@ -12,6 +12,7 @@ import numpy as np
 from .apart import apart_mask
 from .cmaes import OnePlusLambdaCMA
 from .cost import CachedNetwork, NPDEEvaluator, Sensor
+from .result import PlacedSensor
 from .species import SensorType, unit_steps
 from .stop import StopCriteria
 
@@ -206,3 +207,7 @@ class SpeciesPool:
     def _network(self) -> list[Sensor]:
         """𝔋: every species' representative as a sensor."""
         return [sp.sensor(sp.es.x) for sp in self.population]
+
+    def _placed(self) -> list[PlacedSensor]:
+        """𝔋 as a layout: every species' representative with its type."""
+        return [PlacedSensor(sp.type, sp.representative.copy()) for sp in self.population]

@@ -24,7 +24,7 @@ import cma
 import numpy as np
 
 from .apart import close_pairs
-from .cost import NPDEEvaluator, Sensor, satisfies_contribution_constraint
+from .cost import NPDEEvaluator, Sensor
 from .result import PlacedSensor, PlacementResult
 from .species import JointParams, unit_steps
 
@@ -75,9 +75,14 @@ def polish_layout(evaluator: NPDEEvaluator, layout: list[PlacedSensor], *, apart
     def densities(params) -> np.ndarray:
         return evaluator.densities([Sensor(t.camera, t.X_WC(q)) for t, q in zip(types, params)])
 
+    def shortfall_6(contributions) -> float:
+        """How far the least relative contribution (eq. 11) falls short of T_c (0 when (6) holds)."""
+        if contribution_factor is None or not contributions:
+            return 0.0
+        return max(0.0, contribution_factor / len(contributions) - min(contributions))
+
     def meets_6(contributions) -> bool:
-        return contribution_factor is None or satisfies_contribution_constraint(
-            contributions, contribution_factor / len(contributions))
+        return shortfall_6(contributions) <= 0.0
 
     best_q = [np.asarray(s.params, float).copy() for s in layout]
     best_d = densities(best_q)
@@ -113,11 +118,12 @@ def polish_layout(evaluator: NPDEEvaluator, layout: list[PlacedSensor], *, apart
                 d = densities(params)
                 evaluations += len(d)
                 f = evaluator.npde_of_densities(d)
-                if f < best_f and (contribution_factor is None or meets_6(evaluator.contributions(d))):
-                    best_f, best_q, best_d = f, params, d  # eq. (11) only here: it costs n combinations
-                if f < seen_f:
-                    seen_f, seen_q = f, params
-                fitness.append(f)
+                short = shortfall_6(evaluator.contributions(d))
+                if f < best_f and short <= 0.0:
+                    best_f, best_q, best_d = f, params, d
+                if f + short < seen_f:
+                    seen_f, seen_q = f + short, params
+                fitness.append(f + short)  # a layout short of (6) by s counts as s worse: CMA-ES turns to (6)
             es.tell(candidates, fitness)
             generations += 1
             since += 1
@@ -150,16 +156,19 @@ def exchanges(layout: list[PlacedSensor], apart=None) -> list[list[PlacedSensor]
 
 
 def polished_result(evaluator: NPDEEvaluator, result: PlacementResult, *, max_evaluations: int | None = None,
-                    cap: int | None = None, **kwargs) -> PlacementResult:
+                    cap: int | None = None, start: list[PlacedSensor] | None = None, step: str = "polish",
+                    **kwargs) -> PlacementResult:
     """`result` (CC's) with its layout polished (`polish_layout`, `kwargs`): evaluations, history and wall time
     go on from where CC stopped, and an event (iterations, "polish", sensors, NPDE after it) records the step.
     Where two robots of the polished layout could trade poses (`exchanges`), each trade is polished too, with
-    an equal share of as many densities again (of what `cap` leaves, if less), and the best layout is kept. A
-    result without sensors (no incumbent) is returned as it is."""
-    if not result.sensors:
+    an equal share of as many densities again (of what `cap` leaves, if less), and the best layout is kept. The
+    polish starts from `start` if given (a layout that breaks (6): the polish's penalty turns it to (6); the
+    event's `step` names it), else from `result`'s layout; it is kept if better. A result without sensors (no
+    incumbent) is returned as it is."""
+    if not result.sensors and not start:
         return result
     t0 = time.perf_counter()
-    p = polish_layout(evaluator, result.sensors, max_evaluations=max_evaluations, **kwargs)
+    p = polish_layout(evaluator, start or result.sensors, max_evaluations=max_evaluations, **kwargs)
     more = max_evaluations if cap is None or max_evaluations is None else min(max_evaluations, cap - p.evaluations)
     traded = exchanges(p.layout, kwargs.get("apart")) if more is not None and more > 0 and p.npde < math.inf else []
     for layout in traded:
@@ -170,7 +179,7 @@ def polished_result(evaluator: NPDEEvaluator, result: PlacementResult, *, max_ev
     better = p.npde < result.npde
     npde = p.npde if better else result.npde
     history = list(result.history) + went_on(result.evaluations, result.npde, p)
-    return continued(result, t0, "polish", npde=npde, sensors=p.layout if better else result.sensors,
+    return continued(result, t0, step, npde=npde, sensors=p.layout if better else result.sensors,
                      evaluations=result.evaluations + p.evaluations, history=history)
 
 
@@ -181,7 +190,7 @@ def went_on(evaluations: int, incumbent: float, p: Polished) -> list[list[float]
 
 
 def continued(result: PlacementResult, t0: float, step: str, *, npde, sensors, evaluations, history):
-    """`result` gone on by one post-step (`step`: "swap" or "polish") begun at perf_counter `t0`: its
+    """`result` gone on by one post-step (`step`: "swap", "polish" or "mend") begun at perf_counter `t0`: its
     event is (iterations, step, sensors, NPDE after it)."""
     return dataclasses.replace(
         result, npde=npde, sensors=sensors, evaluations=evaluations, history=history,

@@ -53,6 +53,7 @@ class PlacementResult:
     history: list[list[float]] = field(default_factory=list)
     stop_reason: str = ""
     events: list = field(default_factory=list)  # CC: (iteration, add | remove | trial | best, sensors, NPDE)
+    lowest: tuple = ()  # CC: (NPDE, layout) of its lowest-NPDE network, met (6) or not
 
     def to_json(self) -> dict:
         return {"algorithm": self.algorithm, "npde": float(self.npde),
