@@ -14,7 +14,8 @@ def report(problem, *, bound_candidates: int = 500, free_space=None) -> list[str
     and the free-space PNG when `free_space` names one."""
     from .free_space import floor_advice, scene_floor
     from .bounds3d import fleet_bound
-    from .scenario import scenario_summary, viewer_keys
+    from .scenario import viewer_keys
+    from .scenario_checks import scenario_summary
     p, scenario = problem, problem.scenario
     lines = [f"ok: {scenario_summary(scenario)}; diagram built, {len(p.F)} triangles, {p.region.size} samples"]
     for k, v in enumerate(p.viewers):

@@ -111,7 +111,8 @@ def write_scenario(meshes, view_from, view_at, *, out: Path, hfov: float, resolu
     """`twin init`: write the scenario (`init_scenario`) to `out`, then load and build it as `twin check` does;
     the lines to print. An existing `out` is kept unless `force`."""
     from .pipeline3d import build_problem3d
-    from .scenario import load_scenario, scenario_summary
+    from .scenario import load_scenario
+    from .scenario_checks import scenario_summary
     if out.exists() and not force:
         raise ConfigError(out, "--out", "exists already; give another file or --force to replace it")
     out.parent.mkdir(parents=True, exist_ok=True)  # the meshes' paths are written relative to it

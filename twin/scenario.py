@@ -164,21 +164,6 @@ def read_scenario(path, *, override_text: str | None = None) -> "tuple[Scenario 
     return scenario, validate(scenario, file=path, earlier=problems)
 
 
-def scenario_summary(s) -> str:
-    if isinstance(s, Scenario3d):
-        fleet = ", ".join(f"{r.count} {r.type}" for r in s.fleet)
-        if len(s.viewers) > 1:
-            return (f"{s.name}: {len(s.environment.models)} models, {len(s.environment.boxes)} boxes, fleet {fleet}, "
-                    f"{len(s.viewers)} viewers, {sum(v.region.samples for v in s.viewers)} samples")
-        req = "the virtual camera's density" if s.region.density is None else f"{s.region.density / 1e6:g} Mpx/m²"
-        return (f"{s.name}: {len(s.environment.models)} models, {len(s.environment.boxes)} boxes, fleet {fleet}, "
-                f"{req}, {s.region.samples} samples")
-    import shapely
-    area = shapely.Polygon(s.region.vertices).area
-    return (f"{s.name}: polygon of {len(s.region.vertices)} vertices, {area:.2f} m², "
-            f"{s.region.density / 1e6:g} Mpx/m², {s.region.samples} samples, optimiser {s.optimiser.algorithm}")
-
-
 # --- 3D scenarios (Sec. VI-B, VII) -----------------------------------------------------------------------------
 
 @dataclass

@@ -174,3 +174,19 @@ def validate3d(s: Scenario3d, *, file, earlier=()) -> list:
     need(ms.lidar_height is None or 0 < ms.lidar_height < 0.5, "mission.lidar_height",
          f"must be null or within the ground robot's body (0, 0.5) m, got {ms.lidar_height}")
     return need.found
+
+
+def scenario_summary(s) -> str:
+    """What a scenario holds, in one line (`twin check`'s and `twin init`'s)."""
+    if isinstance(s, Scenario3d):
+        fleet = ", ".join(f"{r.count} {r.type}" for r in s.fleet)
+        if len(s.viewers) > 1:
+            return (f"{s.name}: {len(s.environment.models)} models, {len(s.environment.boxes)} boxes, fleet {fleet}, "
+                    f"{len(s.viewers)} viewers, {sum(v.region.samples for v in s.viewers)} samples")
+        req = "the virtual camera's density" if s.region.density is None else f"{s.region.density / 1e6:g} Mpx/m²"
+        return (f"{s.name}: {len(s.environment.models)} models, {len(s.environment.boxes)} boxes, fleet {fleet}, "
+                f"{req}, {s.region.samples} samples")
+    import shapely
+    area = shapely.Polygon(s.region.vertices).area
+    return (f"{s.name}: polygon of {len(s.region.vertices)} vertices, {area:.2f} m², "
+            f"{s.region.density / 1e6:g} Mpx/m², {s.region.samples} samples, optimiser {s.optimiser.algorithm}")
