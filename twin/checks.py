@@ -29,7 +29,8 @@ def report(problem, *, bound_candidates: int = 500, free_space=None) -> list[str
     if any(t.kind == "ground" for t in p.types):
         lines.append("floor: none found (no large horizontal surface with room above it): ground robots stand on "
                      "z = 0; add a floor box if the scene has none" if floor is None else
-                     f"floor: z = {floor:.3f}" + (f" ({floor_advice(floor)})" if floor_advice(floor) else ""))
+                     f"floor: z = {0.0 if abs(floor) < 5e-4 else floor:.3f}" +  # never "-0.000"
+                     (f" ({floor_advice(floor)})" if floor_advice(floor) else ""))
     if bound_candidates:
         b = fleet_bound(p, candidates=bound_candidates, time_limit=60.0)
         target = scenario.optimiser.target_npde
