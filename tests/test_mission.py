@@ -301,5 +301,6 @@ def test_two_pairs_of_ground_robots_that_swap_places_all_get_there():
     for name, goal in goals.items():
         np.testing.assert_allclose(mission.motion.by_name[name].q[:2], goal[:2], atol=0.01)
     cycles = [e for e in mission.events if e["event"] == "goal-cycle"]
-    assert sorted(sorted(e["robots"]) for e in cycles) == [sorted(goals)[:2], sorted(goals)[2:]]
+    assert len(cycles) == 2 and {frozenset(e["robots"]) for e in cycles} == \
+        {frozenset(r.name for r in g[:2]), frozenset(r.name for r in g[2:])}
     assert mission.world.collisions == {"robot_environment": 0, "robot_robot": 0}

@@ -154,8 +154,9 @@ def refined(evaluator, result: PlacementResult, o, *, apart=None, fleet=(), seed
     move together), from Alg. 1's floor γ, with Alg. 1's patience. It spends as many densities again as Alg. 1
     did at most (within `max_evaluations`, checked between generations), half of it at most on the swap, and
     as much again where robots of two types of one kind can trade poses (`polish.exchanges`). Where Alg. 1's
-    lowest network broke (6) and is below the polished incumbent, the polish starts from it too, with as much
-    again ("mend": its penalty, (6)'s shortfall, leads it to (6)). Without a fleet (2D) or (6) (a fixed n)
+    lowest network (met (6) or not; in the closed loop, since the map last changed) is below the polished
+    incumbent, which means it broke (6) on a known map, the polish starts from it too, with as much again
+    ("mend": its penalty, (6)'s shortfall, leads it to (6)). Without a fleet (2D) or (6) (a fixed n)
     there is no swap. A result that met the target or is covered (`covered_threshold`: the step never drops a
     sensor, so it cannot better it), or has no incumbent, is returned as it is."""
     if not o.refine or not result.sensors or result.stop_reason == "target" or \
@@ -176,8 +177,8 @@ def refined(evaluator, result: PlacementResult, o, *, apart=None, fleet=(), seed
     out = polished_result(evaluator, result, max_evaluations=left - (result.evaluations - start), cap=cap, **kw)
     if factor is not None and result.lowest and result.lowest[0] < out.npde - 1e-12:
         cap = None if o.max_evaluations is None else o.max_evaluations - out.evaluations
-        out = polished_result(evaluator, out, start=result.lowest[1], step="mend", cap=cap, **kw,
-                              max_evaluations=left if cap is None else min(left, cap))
+        out = polished_result(evaluator, out, start=canonical_order(result.lowest[1], fleet), step="mend",
+                              cap=cap, max_evaluations=left if cap is None else min(left, cap), **kw)
     return out
 
 

@@ -125,7 +125,7 @@ class FleetPlanner:
     def parkers(self, goals: dict) -> dict[str, np.ndarray]:
         """One robot of each cycle of `goals` and a place where it can wait (`aside`: apart from every other
         robot and goal), {name: place}. Each parked robot's goal becomes its place, which breaks its cycle; a
-        cycle none of whose robots has such a place stays."""
+        cycle none of whose robots has such a place stays, and its robots are left out of later searches."""
         by_name, apart = self.by_name, self.apart_rule.kinds_apart
         goals, parked, hopeless = dict(goals), {}, set()
         while cycle := goal_cycle({n: g for n, g in goals.items() if n not in hopeless},

@@ -57,10 +57,12 @@ def polish_layout(evaluator: NPDEEvaluator, layout: list[PlacedSensor], *, apart
     from the layout itself with step `sigma0` in (m, degrees) (default: CC's floor γ, where Alg. 1's species
     stopped shrinking; `popsize` None is pycma's).
 
-    A candidate that collides or stands too close gets 1 + 0.1 x its `violations`, worse than any layout and
-    more so the more is wrong, so CMA-ES turns back. The best is taken only among candidates that fit and meet
-    constraint (6) (every relative contribution, eq. 11, at least contribution_factor / n; None: no such rule,
-    as for a fixed n). Periodic parameters (yaw) are unbounded and wrap; the others stay in the box.
+    A candidate that collides or stands too close gets 2 + 0.1 x its `violations`, worse than any layout (eq. 9
+    plus (6)'s shortfall is at most 1 + T_c) and more so the more is wrong, so CMA-ES turns back. A layout's
+    fitness is eq. (9) plus (6)'s shortfall (T_c less its least contribution, eq. 11; 0 when (6) holds), so
+    CMA-ES turns towards (6). The best is taken only among candidates that fit and meet constraint (6) (every
+    relative contribution at least contribution_factor / n; None: no such rule, as for a fixed n). Periodic
+    parameters (yaw) are unbounded and wrap; the others stay in the box.
 
     A run stops when `patience` generations (twice as many at its start, where the step first has to shrink
     for robots pressed against each other) improved the NPDE by less than `min_improvement` in all. Then
@@ -87,8 +89,8 @@ def polish_layout(evaluator: NPDEEvaluator, layout: list[PlacedSensor], *, apart
     best_q = [np.asarray(s.params, float).copy() for s in layout]
     best_d = densities(best_q)
     start_f = evaluator.npde_of_densities(best_d)
-    best_f = start_f if not types or contribution_factor is None or meets_6(evaluator.contributions(best_d)) \
-        else math.inf
+    fits = not violations(types, best_q, apart)  # a mend's start may hold a pose the map has since blocked
+    best_f = start_f if not types or fits and meets_6(evaluator.contributions(best_d)) else math.inf
     evaluations, generations, history = len(types), 0, [[len(types), best_f]]
     seen_f, seen_q = math.inf, best_q  # the best fitness pycma saw: where restarts go while nothing meets (6)
     bounds = [[None if p else 0.0 for p in periodic], [None if p else 1.0 for p in periodic]]
@@ -113,7 +115,7 @@ def polish_layout(evaluator: NPDEEvaluator, layout: list[PlacedSensor], *, apart
                 params = joint.decode(np.where(periodic, np.mod(u, 1.0), u))
                 bad = violations(types, params, apart)
                 if bad:
-                    fitness.append(1.0 + 0.1 * bad)
+                    fitness.append(2.0 + 0.1 * bad)
                     continue
                 d = densities(params)
                 evaluations += len(d)
