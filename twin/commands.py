@@ -63,8 +63,7 @@ def cmd_check(args) -> int:
     problem at once (`main` prints them); then say what a run can expect (`checks.report`)."""
     from .pipeline3d import build_problem3d
     from .scenario import Scenario3d, read_scenario
-    from .scenario_checks import scenario_summary
-    from .scenario_checks import SCENE_KEYS, in_scene, scene_sound
+    from .scenario_checks import SCENE_KEYS, in_scene, scenario_summary, scene_sound
     from .typed_yaml import raise_problems
     scenario, problems = read_scenario(args.scenario, override_text=args.scenario_text)
     if isinstance(scenario, Scenario3d):

@@ -173,10 +173,11 @@ def refined(evaluator, result: PlacementResult, o, *, apart=None, fleet=(), seed
         result = swapped_result(evaluator, result, fleet, seed=seed, apart=apart, contribution_factor=factor,
                                 max_evaluations=left // 2)
     kw = dict(apart=apart, sigma0=tuple(o.gamma), patience=o.patience, contribution_factor=factor, seed=seed)
-    cap = None if o.max_evaluations is None else o.max_evaluations - result.evaluations  # the trades' too
-    out = polished_result(evaluator, result, max_evaluations=left - (result.evaluations - start), cap=cap, **kw)
+    room = lambda r: None if o.max_evaluations is None else o.max_evaluations - r.evaluations  # noqa: E731
+    out = polished_result(evaluator, result, max_evaluations=left - (result.evaluations - start),
+                          cap=room(result), **kw)  # the cap holds the trades too
     if factor is not None and result.lowest and result.lowest[0] < out.npde - 1e-12:
-        cap = None if o.max_evaluations is None else o.max_evaluations - out.evaluations
+        cap = room(out)
         out = polished_result(evaluator, out, start=canonical_order(result.lowest[1], fleet), step="mend",
                               cap=cap, max_evaluations=left if cap is None else min(left, cap), **kw)
     return out

@@ -60,10 +60,12 @@ class FleetMotion:
             self._draw_paths(trajs)
         failed += self._drive(trajs)
         self.on_capture()
-        while one_by_one and not self.out_of_time and \
-                (waiting := [n for n in waiting if self.by_name[n].alive and n not in self.planner.no_path]):
+        def can_go(names: list[str]) -> list[str]:  # working, and the map (or a failed robot) does not block it
+            return [n for n in names if self.by_name[n].alive and n not in self.planner.no_path]
+
+        while one_by_one and not self.out_of_time and (waiting := can_go(waiting)):
             left = self.move({n: goals[n] for n in waiting}, one_by_one=False) if len(waiting) > 1 else waiting
-            for name in [n for n in left if self.by_name[n].alive and n not in self.planner.no_path]:
+            for name in can_go(left):
                 if not self.out_of_time and not self.move({name: goals[name]}, one_by_one=False):
                     left = [n for n in left if n != name]
                     self._event("moved-alone", name)

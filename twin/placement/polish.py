@@ -24,7 +24,7 @@ import cma
 import numpy as np
 
 from .apart import close_pairs
-from .cost import NPDEEvaluator, Sensor
+from .cost import NPDEEvaluator, Sensor, contribution_threshold
 from .result import PlacedSensor, PlacementResult
 from .species import JointParams, unit_steps
 
@@ -81,16 +81,13 @@ def polish_layout(evaluator: NPDEEvaluator, layout: list[PlacedSensor], *, apart
         """How far the least relative contribution (eq. 11) falls short of T_c (0 when (6) holds)."""
         if contribution_factor is None or not contributions:
             return 0.0
-        return max(0.0, contribution_factor / len(contributions) - min(contributions))
-
-    def meets_6(contributions) -> bool:
-        return shortfall_6(contributions) <= 0.0
+        return max(0.0, contribution_threshold(contribution_factor, len(contributions)) - min(contributions))
 
     best_q = [np.asarray(s.params, float).copy() for s in layout]
     best_d = densities(best_q)
     start_f = evaluator.npde_of_densities(best_d)
     fits = not violations(types, best_q, apart)  # a mend's start may hold a pose the map has since blocked
-    best_f = start_f if not types or fits and meets_6(evaluator.contributions(best_d)) else math.inf
+    best_f = start_f if not types or fits and shortfall_6(evaluator.contributions(best_d)) <= 0.0 else math.inf
     evaluations, generations, history = len(types), 0, [[len(types), best_f]]
     seen_f, seen_q = math.inf, best_q  # the best fitness pycma saw: where restarts go while nothing meets (6)
     bounds = [[None if p else 0.0 for p in periodic], [None if p else 1.0 for p in periodic]]
