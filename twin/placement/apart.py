@@ -22,6 +22,17 @@ def apart_mask(apart, type_a, q_a, others) -> np.ndarray:
     return np.array([apart(type_a, q_a, t, q) for t, q in others], bool)
 
 
+def apart_start(sensor_type, rng, others, apart, tries: int = 20):
+    """A random start (`sample_initial`), drawn again up to `tries` times while it stands too close to `others`
+    ((type, params) pairs), as CC's new species and Glob's sensors start."""
+    q = sensor_type.sample_initial(rng)
+    for _ in range(tries):
+        if apart_mask(apart, sensor_type, q, others).all():
+            break
+        q = sensor_type.sample_initial(rng)
+    return q
+
+
 def close_pairs(types, params, apart) -> int:
     """How many pairs of the sensors (types[i], params[i]) break `apart`."""
     return sum(int((~apart_mask(apart, types[i], params[i], zip(types[i + 1:], params[i + 1:]))).sum())

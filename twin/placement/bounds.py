@@ -28,9 +28,8 @@ from scipy.optimize import Bounds, LinearConstraint, milp
 
 def candidate_poses(types, region, rng: np.random.Generator, per_type: int, pool=(),
                     spread: float = 0.0) -> list[tuple[object, np.ndarray]]:
-    """Candidates for the programme: the `pool` poses ((type, params) pairs, e.g. CC's species) that are still
-    feasible, then `per_type` poses per type, four in five aimed at a random sample by the type's `aim` (as CC's
-    aimed species start, up to `spread` rad off the sample's normal), one in five drawn over its free poses."""
+    """The `pool` poses ((type, params), e.g. CC's) still feasible, then `per_type` per type: four in five aimed
+    at a random sample (`aim`, up to `spread` rad off its normal), one in five drawn over its free poses."""
     out = [(t, np.asarray(q, float)) for t, q in pool if t.feasible(q)]  # a pose since found blocked is out
     for t in types:
         drawn = 0
@@ -47,10 +46,8 @@ def candidate_poses(types, region, rng: np.random.Generator, per_type: int, pool
 
 
 class CandidateProgramme:
-    """The programme of this module over candidate poses (`candidate_poses`, aimed up to `spread` rad off the
-    normals) on an evaluator's region, its scores computed once: `solve` runs it as the MILP or the LP. `apart`,
-    if it has `conflict_groups(poses)`, gives the keep-apart groups. `spent` is how many densities the scores
-    cost."""
+    """This module's programme over `candidate_poses` on an evaluator's region, scores computed once (`spent`
+    densities); keep-apart groups from `apart.conflict_groups(poses)` if it has one."""
 
     def __init__(self, evaluator, sensor_types, rng: np.random.Generator, per_type: int, pool=(), apart=None,
                  spread: float = 0.0):
@@ -88,18 +85,16 @@ def candidate_scores(evaluator, poses) -> sp.csr_matrix:
 
 
 def sample_scores(required: np.ndarray, density: np.ndarray) -> np.ndarray:
-    """a_ki = 1 - f_e of eq. (7) for one sensor alone: min(1, d / d_req); samples that ask for nothing have no
-    error under eq. (7), so they score 1."""
+    """a_ki = 1 - f_e of eq. (7) for one sensor alone: min(1, d / d_req); 1 where nothing is required."""
     with np.errstate(divide="ignore", invalid="ignore"):
         a = np.where(required > 0, density / required, 1.0)
     return np.clip(a, 0.0, 1.0)
 
 
 def ball_groups(p: np.ndarray, distance: float, step: float = 0.125) -> list[np.ndarray]:
-    """Groups of candidates that cannot both hold a robot when robots' centres must stay `distance` apart: those
-    within distance/2 of one node of a grid of spacing step x distance over the candidates' box (any two points
-    of such a ball are closer than `distance`). A pair closer than (1 - step √d) x distance always shares a ball.
-    p (K, d) -> index arrays of >= 2 candidates, each group at most once."""
+    """Groups of candidates p (K, d) that cannot both hold a robot when centres stay `distance` apart: those
+    within distance/2 of a node of a grid of spacing step x distance (a pair closer than (1 - step √d) x
+    distance always shares one). Index arrays of >= 2 candidates, each group once."""
     from scipy.spatial import cKDTree
     p = np.asarray(p, float)
     h = step * distance
@@ -118,8 +113,8 @@ def ball_groups(p: np.ndarray, distance: float, step: float = 0.125) -> list[np.
 
 
 def fleet_rows(type_of: np.ndarray, counts: np.ndarray, groups, K: int, extra: int):
-    """The fleet's rows of a programme over candidates x (K) followed by `extra` other variables: Σ_{k of type t}
-    x_k <= n_t, and Σ_{k in g} x_k <= 1 for every keep-apart group g. Returns (matrix, upper limits)."""
+    """(matrix, upper limits) of the rows Σ_{k of type t} x_k <= n_t and Σ_{k in g} x_k <= 1 per keep-apart
+    group g, over x (K) followed by `extra` other variables."""
     type_of = np.asarray(type_of, int)
     rows = [sp.csr_matrix((np.ones(K), (type_of, np.arange(K))), shape=(len(counts), K))]
     limits = [np.asarray(counts, float)]
@@ -132,13 +127,10 @@ def fleet_rows(type_of: np.ndarray, counts: np.ndarray, groups, K: int, extra: i
 
 def no_overlap_bound(scores, type_of: np.ndarray, counts: np.ndarray, weights: np.ndarray | None = None, *,
                      groups=(), integer: bool = True, time_limit: float = 120.0) -> dict:
-    """The programme above: `scores` (K, m) (dense or sparse) a_ki of K candidates, `type_of` (K,) each candidate's
-    type index, `counts` (T,) robots per type; `groups` (index arrays) hold at most one robot each, so robots
-    keep apart. `integer`: x binary (HiGHS branch and bound, stopped after `time_limit` s), else the LP.
-
-    Returns `bound` (a lower bound on the NPDE of every layout of candidates: the LP optimum or the MILP's dual
-    bound), `value` (the NPDE of the programme's solution with overlaps counted as additive), `x` (K,) and
-    `optimal` (the solver proved it)."""
+    """The programme above: `scores` a_ki (K, m), `type_of` (K,) type indices, `counts` (T,) robots per type,
+    `groups` one robot each; `integer`: x binary (HiGHS, stopped after `time_limit` s), else the LP. Returns
+    `bound` (the LP optimum or the MILP's dual bound), `value` (its solution's NPDE, overlaps additive), `x`
+    and `optimal`."""
     A = sp.csr_matrix(scores)
     K, m = A.shape
     w = np.ones(m) if weights is None else np.asarray(weights, float)
@@ -171,8 +163,8 @@ def group_matrix(groups, K: int) -> sp.csr_matrix:
 
 
 def greedy_max_fusion(A: sp.csr_matrix, type_of: np.ndarray, counts, w: np.ndarray, G: sp.csr_matrix):
-    """A layout of candidates under f_c = max: add the candidate of largest gain in Σ_i w_i max_k a_ki while its
-    type has room and no chosen candidate shares a keep-apart group with it. Returns (coverage, indices)."""
+    """(coverage, indices) of the greedy layout under f_c = max: the candidate of largest gain in
+    Σ_i w_i max_k a_ki, while its type has room and it shares no keep-apart group with one chosen."""
     K, m = A.shape
     rows = np.repeat(np.arange(K), np.diff(A.indptr))
     left, banned = np.asarray(counts, float).copy(), np.zeros(K, bool)

@@ -141,23 +141,13 @@ def in_field_of_view(camera: Camera, p_CQ: np.ndarray) -> np.ndarray:
 
 def pixel_density(camera: Camera, X_WC, points_W, normals_W, *, dtheta_half: float = DEFAULT_HALF_ANGLE,
                   dphi_half: float = DEFAULT_HALF_ANGLE) -> np.ndarray:
-    """Pixel density d(s, p) = ρ / a(s, p) of eq. (2)-(3), vectorised over N points, visibility assumed true.
-
-    camera: the sensor's intrinsics; X_WC: its pose (RigidTransform or 4x4); points_W, normals_W: (N, 3) points
-    p_WQ and unit surface normals n_W. Returns (N,) densities in px per unit² of the points, 0 for points
-    behind the camera, outside its field of view or depth range, or on surfaces facing away from it.
-    Occlusion is the caller's business (the visibility term v(s, p) of eq. (2)).
-    """
+    """Pixel density d(s, p) = ρ / a(s, p) of eq. (2)-(3) at (N, 3) points p_WQ with unit normals n_W, for a
+    camera at X_WC (RigidTransform or 4x4): (N,) px per unit², 0 behind the camera, outside its field of view
+    or range, or on surfaces facing away. Occlusion (v of eq. 2) is the caller's."""
     p_WQ = np.atleast_2d(np.asarray(points_W, dtype=float)).T
     n_W = np.atleast_2d(np.asarray(normals_W, dtype=float)).T
-    return pixel_density_T(camera, as_matrix(X_WC), np.ascontiguousarray(p_WQ), np.ascontiguousarray(n_W),
-                           dtheta_half=dtheta_half, dphi_half=dphi_half)
-
-
-def pixel_density_T(camera: Camera, X_WC: np.ndarray, p_WQ: np.ndarray, n_W: np.ndarray, *,
-                    dtheta_half: float = DEFAULT_HALF_ANGLE, dphi_half: float = DEFAULT_HALF_ANGLE) -> np.ndarray:
-    """`pixel_density` on component-major (3, N) points and normals and a 4x4 X_WC: the evaluators' hot path."""
-    return pixel_density_many(camera, X_WC[None], p_WQ, n_W, dtheta_half=dtheta_half, dphi_half=dphi_half)[0]
+    return pixel_density_many(camera, as_matrix(X_WC)[None], np.ascontiguousarray(p_WQ), np.ascontiguousarray(n_W),
+                              dtheta_half=dtheta_half, dphi_half=dphi_half)[0]
 
 
 def pixel_density_many(camera: Camera, X_WC: np.ndarray, p_WQ: np.ndarray, n_W: np.ndarray, *,

@@ -1,8 +1,7 @@
 """The cooperative coevolution controller (CC), Alg. 1 of Sec. V-B: one (1+λ)-CMA-ES species per sensor.
 
-The loop in `CooperativeCMA.run` follows Alg. 1 line by line (line numbers in comments). A species' fitness is
-eq. (9) for the network made of its candidate and the other species' representatives; their densities are
-cached (`CachedNetwork`), so one candidate costs one sensor's density.
+`CooperativeCMA.step` follows Alg. 1 line by line (line numbers in comments). A species' fitness is eq. (9) of
+its candidate with the others' representatives, whose densities are cached: a candidate costs one density.
 """
 from __future__ import annotations
 
@@ -21,8 +20,8 @@ from .species import SensorType
 
 
 class CooperativeCMA(SpeciesPool):
-    """Alg. 1. `sensor_types` may be heterogeneous; each type's `max_count` caps how many species it has; the
-    species and their network are `SpeciesPool`'s, the best layout found `Incumbent`'s."""
+    """Alg. 1 over heterogeneous `sensor_types` (each `max_count` caps its species); the species and 𝔋 are
+    `SpeciesPool`'s, the best layout `Incumbent`'s."""
 
     def __init__(self, evaluator: NPDEEvaluator, sensor_types: Sequence[SensorType], config: CCConfig = CCConfig(),
                  *, seed: int = 0, on_iteration: Callable[["CooperativeCMA"], None] | None = None,
@@ -94,8 +93,6 @@ class CooperativeCMA(SpeciesPool):
         if not self.population:  # the closed loop may have removed every species (unreachable, failed robots)
             self._add_species()
         for sp in [s for s in self.population if not s.resting]:  # line 4 (resting species wait: `rest`)
-            # the parent's fitness against the current representatives of the others (a stale one would
-            # break the success rule)
             sp.es.f = self.cache.score(sp.key, self.cache.densities[sp.key])
             candidates = sp.es.ask()  # line 5: variate h^i with N(0, σ²C)
             ok = []
@@ -143,12 +140,10 @@ class CooperativeCMA(SpeciesPool):
             for sp in weak:
                 self._remove_species(sp)  # lines 16-17: 𝔓 and 𝔋 lose the unproductive species (waking the rest)
                 self.events.append((self.iteration, "remove", len(self.population), current))
-            # the smaller network is scored before a species is added (it may be the best yet; then its own
-            # removal trial waits for the next stagnation)
+            # the smaller network is scored before a species is added (it may be the best yet)
             new_best = bool(weak) and self._consider(self.network_npde())
-            # Beyond the paper (with a target): once the incumbent meets the target, a stagnating network
-            # tries, once per incumbent, to do with one sensor fewer: it drops its weakest species if none
-            # was weak, does not grow back at once, and gets two patience windows to succeed.
+            # Beyond the paper: once the incumbent meets the target, a stagnating network tries once per
+            # incumbent to do with one sensor fewer (its weakest dropped), with two patience windows.
             inc = self.incumbent
             shrink = inc.covered and not inc.tried and not new_best and len(self.population) + len(weak) > 1
             if shrink:
@@ -174,10 +169,8 @@ class CooperativeCMA(SpeciesPool):
         return False
 
     def change_evaluator(self, evaluator: NPDEEvaluator, validation: NPDEEvaluator | None = None) -> None:
-        """Beyond the paper's pseudo-code, for its closed loop (Sec. VI-B): the environment model changed, so the
-        species go on (their CMA-ES states are kept) against new samples and occluders. The representatives
-        are scored again and the incumbent is re-scored on the new model (an NPDE of the old one would not
-        compare)."""
+        """Beyond the pseudo-code, for the closed loop (Sec. VI-B): the map changed; the species keep their CMA-ES
+        states, and the representatives and the incumbent are scored again on the new model."""
         self.evaluator = evaluator
         self.cache = CachedNetwork(evaluator)
         for sp in self.population:
@@ -206,9 +199,8 @@ class CooperativeCMA(SpeciesPool):
         self.events.append((self.iteration, "remove", len(self.population), self.network_npde()))
 
     def _consider(self, current: float) -> bool:
-        """Beyond the paper's bookkeeping: every network 𝔋 that is scored (line 14, and after lines 16-17 and
-        20-21 change it) becomes the incumbent if it is better in the order of layouts and meets (6). Recording
-        only line 14's network loses the one left by a removal when a species is added in the same step."""
+        """Beyond the paper's bookkeeping: every network 𝔋 scored (line 14, and after lines 16-17 and 20-21)
+        may become the incumbent (`Incumbent.consider`), else a removal's network is lost to the addition."""
         if not self.incumbent.consider(current, self.population, self.contributions):
             return False
         self._since_best = min(self._since_best, 0)

@@ -1,6 +1,5 @@
-"""CC's parameters and its species (Alg. 1, Sec. V-B): one (1+λ)-CMA-ES per sensor, over its normalised
-parameters; when a species that has stopped improving rests (beyond the paper); and `SpeciesPool`, the species
-𝔓 with the network 𝔋 of their representatives, which `cc.CooperativeCMA` evolves."""
+"""CC's parameters and species (Alg. 1, Sec. V-B): a (1+λ)-CMA-ES per sensor, when one rests (beyond the paper),
+and `SpeciesPool`, the species 𝔓 with the network 𝔋 of their representatives that `cc.CooperativeCMA` evolves."""
 from __future__ import annotations
 
 import math
@@ -9,7 +8,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from .apart import apart_mask
+from .apart import apart_mask, apart_start
 from .cmaes import OnePlusLambdaCMA
 from .cost import CachedNetwork, NPDEEvaluator, Sensor
 from .result import PlacedSensor
@@ -42,12 +41,10 @@ class CCConfig:
 
 
 def rest_generations(lambda_: int, p_target: float, false_rest: float = 0.01) -> int:
-    """Beyond the paper: after how many generations in a row without a better candidate a species counts as
-    converged while the floor γ holds its step (lines 12-13: it cannot contract), a local optimum at the
-    resolution γ. (On a plateau, where ties succeed (line 9), the step grows instead, and the species walks on.)
-    A (1+λ)-CMA-ES that still searches well has each candidate succeed with its target rate p_target, so a
-    generation fails with probability (1 - p_target)^λ; R generations fail in a row with probability at most
-    `false_rest` when R = ceil(ln(false_rest) / (λ ln(1 - p_target))): 4 for λ = 8."""
+    """Beyond the paper: after how many failed generations in a row a species held at the floor γ (lines 12-13)
+    counts as converged. A (1+λ)-CMA-ES that still searches succeeds per candidate at its target rate p_target,
+    so R generations fail in a row with probability at most `false_rest` when
+    R = ceil(ln(false_rest) / (λ ln(1 - p_target))): 4 for λ = 8. (On a plateau ties succeed and it walks on.)"""
     return max(1, math.ceil(math.log(false_rest) / (lambda_ * math.log(1.0 - p_target))))
 
 
@@ -73,8 +70,7 @@ class Species:
 
 
 class SpeciesPool:
-    """The species of Alg. 1 (𝔓) and the network of their representatives (𝔋, its densities cached): species
-    added (lines 1, 20-21) and removed (lines 16-17), kept apart, woken from rest; `cc.CooperativeCMA`'s base."""
+    """𝔓 and 𝔋 (densities cached): species added (lines 1, 20-21), removed (lines 16-17), kept apart, woken."""
 
     def __init__(self, evaluator: NPDEEvaluator, sensor_types: Sequence[SensorType], config: CCConfig,
                  rng: np.random.Generator,
@@ -87,10 +83,7 @@ class SpeciesPool:
         self.population: list[Species] = []  # 𝔓
         self._next_key = 0
         self.evaluations = 0  # densities computed (CooperativeCMA adds the incumbent's validation ones)
-        # Beyond the paper: apart(type_a, params_a, type_b, params_b) says whether two sensors can stand there
-        # together (mobile robots cannot share a place); a candidate must be apart from the other species'
-        # representatives.
-        self.apart = apart
+        self.apart = apart  # beyond the paper: candidates keep apart from the others' representatives
 
     def _count(self, sensor_type: SensorType) -> int:
         return sum(1 for s in self.population if s.type is sensor_type)
@@ -104,12 +97,9 @@ class SpeciesPool:
             sensor_type, params = self._aimed_start(free)
         if sensor_type is None:
             sensor_type = free[self.rng.integers(len(free))]
-        if params is None:
-            params = sensor_type.sample_initial(self.rng)
-            for _ in range(20):  # with `apart`, a random start keeps away from the other robots
-                if self._apart_from_all(sensor_type, params):
-                    break
-                params = sensor_type.sample_initial(self.rng)
+        if params is None:  # with `apart`, a random start keeps away from the other robots
+            params = apart_start(sensor_type, self.rng, [(o.type, o.representative) for o in self.population],
+                                 self.apart)
         sp = Species(self._next_key, sensor_type, params, self.config, self.rng)
         self._next_key += 1
         self.population.append(sp)
@@ -118,8 +108,8 @@ class SpeciesPool:
         return True
 
     def _aimed_start(self, free: list[SensorType], tries: int = 3):
-        """Beyond the paper: a few poses of every free type, each facing a sample drawn in proportion to its
-        error (eq. 7), scored against the whole network; the best one starts the new species."""
+        """Beyond the paper: the best against 𝔋 of a few poses per free type, each facing a sample drawn in
+        proportion to its error (eq. 7)."""
         errors = self.evaluator.per_sample_error(list(self.cache.densities.values()))
         if errors.sum() <= 0:
             return None, None
@@ -151,10 +141,8 @@ class SpeciesPool:
 
     def _pushed_apart(self, sensor_type: SensorType, params: np.ndarray, skip: Species | None = None
                       ) -> np.ndarray | None:
-        """Beyond the paper: a candidate too close to other robots is repaired, moved straight away from each in
-        turn (`apart.push`), rather than discarded; None if the hook cannot push or the repair does not hold
-        (still too close, outside the box or colliding). Without it, a species could not pass another one and
-        the robots of a crowded layout freeze where they first met."""
+        """Beyond the paper: a candidate too close to other robots moved straight away from each (`apart.push`),
+        so that species can pass each other; None if the hook cannot push or the repair does not hold."""
         push = getattr(self.apart, "push", None)
         if push is None:
             return None
@@ -183,10 +171,8 @@ class SpeciesPool:
         self._wake(np.zeros_like(density) if old is None else old, density)
 
     def _wake(self, old: np.ndarray, new: np.ndarray) -> None:
-        """One sensor's density went from `old` to `new`: the resting species that see (d > 0 at) a sample where
-        that can matter start again. A species' candidates differ in eq. (9) only on the samples they see, so a
-        change elsewhere cannot move its optimum; nor can one where the sensor meets the required density
-        before and after (eq. 7's error is 0 there whatever the others add, f_c being monotone)."""
+        """One sensor's density went from `old` to `new`: the resting species that see (d > 0) a sample where it
+        changed below the required density start again (elsewhere eq. 9 cannot move their optimum)."""
         resting = [o for o in self.population if o.resting]
         if not resting:  # the common case, and always without `rest`: nothing to compute
             return

@@ -17,10 +17,8 @@ from .camera import Camera, as_matrix, pixel_density_many
 # --- eq. (7), (8), (9), (11), (6) ---------------------------------------------------------------------------
 
 def bounded_error(required: np.ndarray, combined: np.ndarray) -> np.ndarray:
-    """Eq. (7): f_e = max(0, (d(s_v, i) - f_c(S, i)) / d(s_v, i)), per sample; (m,) -> (m,) in [0, 1].
-
-    Samples whose required density is 0 ask for nothing and carry no error.
-    """
+    """Eq. (7): f_e = max(0, (d(s_v, i) - f_c(S, i)) / d(s_v, i)) per sample, in [0, 1]; 0 where nothing is
+    required."""
     with np.errstate(divide="ignore", invalid="ignore"):
         e = (required - combined) / required
     e = np.where(required > 0, e, 0.0)
@@ -44,10 +42,7 @@ def combine_pnorm(densities: np.ndarray, p: float) -> np.ndarray:
 
 
 def npde(errors: np.ndarray, weights: np.ndarray | None = None) -> float:
-    """Eq. (9): the Monte-Carlo normalised pixel density error, the mean of f_e over the m samples.
-
-    `weights` (m,) allow samples that are not drawn uniformly (they are normalised to sum to one).
-    """
+    """Eq. (9): the Monte-Carlo normalised pixel density error, the (`weights`-weighted) mean of f_e."""
     if weights is None:
         return float(np.mean(errors))
     return float(np.dot(errors, weights) / weights.sum())
@@ -75,11 +70,8 @@ def satisfies_contribution_constraint(contributions: Sequence[float], threshold:
 
 @dataclass(frozen=True)
 class Combination:
-    """f_c as an accumulator: `p = inf` is eq. (8) (max); a finite p is the p-norm of [9].
-
-    The partial value over a set of sensors (max, or Σ d^p) can absorb one more sensor in O(m), which is what
-    lets the evaluator score a candidate against the cached representatives.
-    """
+    """f_c as an accumulator (max for p = inf, eq. 8; Σ d^p for the p-norm of [9]) that absorbs one more sensor
+    in O(m): what scores a candidate against the cached representatives."""
 
     p: float = math.inf
 
@@ -100,11 +92,8 @@ class Combination:
 
 @dataclass(frozen=True)
 class Region:
-    """The Monte-Carlo samples i_j of eq. (9): points, unit normals and the density each requires.
-
-    points_W, normals_W: (m, 3); required: (m,) d(s_v, i_j) in px/unit²; weights: optional (m,) sample weights;
-    area: the region's surface area (unit²), used to turn mean area-per-pixel into the integral of [10].
-    """
+    """The samples i_j of eq. (9): points_W, unit normals_W (m, 3), required (m,) d(s_v, i_j) in px/unit², optional
+    (m,) weights, and the surface `area` (unit²) that turns mean area-per-pixel into [10]'s integral."""
 
     points_W: np.ndarray
     normals_W: np.ndarray
@@ -126,9 +115,8 @@ class Region:
 
 
 def merged_regions(regions: Sequence[Region], weights: Sequence[float]) -> Region:
-    """Eq. (9) for several viewers: their samples side by side, viewer k's weighing weights[k] / m_k (its own
-    sample weights, if any, scaled to that total), so that each viewer's share of the NPDE is its weight
-    whatever its number of samples. One region comes back as it is."""
+    """Eq. (9) for several viewers: their samples side by side, viewer k's weighing weights[k] in all (its own
+    sample weights scaled to that), whatever its number of samples. One region comes back as it is."""
     if len(regions) == 1:
         return regions[0]
     w = [wk * (r.weights / r.weights.sum() if r.weights is not None else np.full(r.size, 1.0 / r.size))
@@ -163,11 +151,8 @@ class Sensor:
 
 
 class NPDEEvaluator:
-    """Scores sensor networks with eq. (9) on a fixed region; the one evaluator CC, Glob, DGC and greedy share.
-
-    `visibility`, when given, masks the density of each sensor (eq. 2); without it every sample in the field
-    of view counts as visible (the 2D floor has no occluders). `combination` is f_c.
-    """
+    """Eq. (9) on a fixed region, the one evaluator of every algorithm. `visibility` masks each density (eq. 2;
+    None: the 2D floor, no occluders); `combination` is f_c."""
 
     def __init__(self, region: Region, *, combination: Combination = Combination(),
                  visibility: Visibility | None = None):
@@ -183,9 +168,8 @@ class NPDEEvaluator:
         return self.densities([sensor])[0]
 
     def densities(self, sensors: Sequence[Sensor]) -> np.ndarray:
-        """Eq. (2) for K sensors, (K, m). Eq. (1)-(3) run once per camera over all its poses, and v is asked
-        only where d > 0 (elsewhere it cannot change eq. (2)), for all K in one call when the backend can
-        (`seen_many`)."""
+        """Eq. (2) for K sensors, (K, m): eq. (1)-(3) once per camera over its poses, v only where d > 0, in
+        one call when the backend can (`seen_many`)."""
         X = np.array([as_matrix(s.X_WC) for s in sensors]).reshape(len(sensors), 4, 4)
         D = np.zeros((len(sensors), self.region.size))
         for camera in {s.camera for s in sensors}:
@@ -218,8 +202,8 @@ class NPDEEvaluator:
         return npde(bounded_error(self.region.required, self.combined(densities)), self.region.weights)
 
     def npde_with_each(self, partial: np.ndarray, densities: np.ndarray, chunk: int = 256) -> np.ndarray:
-        """Eq. (9) of a network (f_c's accumulator `partial`, m) with each row of `densities` (K, m) added in
-        turn: (K,). Rows go `chunk` at a time, so that the temporaries stay a few MB."""
+        """Eq. (9) of a network (f_c's accumulator `partial`) with each row of `densities` (K, m) added in turn,
+        (K,); `chunk` rows at a time, so the temporaries stay a few MB."""
         w = self.region.weights
         out = np.empty(len(densities))
         for a in range(0, len(densities), chunk):
@@ -243,11 +227,8 @@ class NPDEEvaluator:
 
 
 class CachedNetwork:
-    """The representatives' densities, kept so that one candidate costs one sensor (Sec. V-B, Alg. 1 line 6).
-
-    `others_partial(i)` is f_c's accumulator over H \\ h_i; `score(i, density)` is eq. (9) for H with h_i
-    replaced by a candidate of that density.
-    """
+    """The representatives' densities, so that one candidate costs one sensor (Alg. 1 line 6): `score(i, d)`
+    is eq. (9) of H with h_i replaced by a candidate of density d, from f_c over H \\ h_i."""
 
     def __init__(self, evaluator: NPDEEvaluator):
         self.evaluator = evaluator

@@ -132,11 +132,8 @@ def area_per_pixel_gradient(params, Q: shapely.Polygon, model: DGCModel, *, samp
 def run_dgc(evaluator: NPDEEvaluator, sensor_type: DownwardCamera2D, n: int, Q: shapely.Polygon, *, seed: int,
             model: DGCModel | None = None, stop: StopCriteria = StopCriteria(patience=50, max_iterations=3000),
             min_relative_improvement: float = 1e-4, initial_params=None) -> PlacementResult:
-    """Integrate p_i <- p_i - k ∂H/∂p_i from CC's initial distribution until H stalls, then score with eq. (9).
-
-    "Improved" means H fell by at least `min_relative_improvement` of itself; the run stops after
-    `stop.patience` iterations without that, or `stop.max_iterations`. Parameters stay in the type's box.
-    """
+    """Integrate p_i <- p_i - k ∂H/∂p_i from CC's initial distribution, in the type's box, until H has not
+    fallen by `min_relative_improvement` for `stop.patience` iterations (or `stop.max_iterations`); eq. (9)."""
     t0 = time.perf_counter()
     rng = np.random.default_rng(seed)
     model = model or DGCModel.for_camera(sensor_type.camera)

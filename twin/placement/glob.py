@@ -1,9 +1,7 @@
 """Glob: one standard CMA-ES (pycma) over every sensor's parameters at once, fixed n (Sec. VI-A, VI-B).
 
-The same evaluator as CC; sensors are normalised to their types' boxes and σ0 is in (m, degrees), as CC's.
-A fair baseline (issue 15): its budget is counted in CC's unit, single-sensor densities (a network of n sensors
-costs n), and in 3D it is held to CC's feasibility: a layout whose robot collides or whose robots stand too
-close is penalised as the polish penalises it (`polish.violations`) and never becomes the best.
+A fair baseline (issue 15): CC's evaluator, boxes and σ0 in (m, degrees); its budget in CC's unit (a network of
+n sensors costs n densities); CC's feasibility in 3D (`polish.violations` penalised, never the best).
 """
 from __future__ import annotations
 
@@ -14,7 +12,7 @@ from typing import Sequence
 import cma
 import numpy as np
 
-from .apart import apart_mask
+from .apart import apart_start
 from .stop import StopCriteria, covered_threshold
 from .cost import NPDEEvaluator, Sensor
 from .polish import violations
@@ -29,20 +27,11 @@ def run_glob(evaluator: NPDEEvaluator, sensor_types: Sequence[SensorType], *, se
              validation: NPDEEvaluator | None = None) -> PlacementResult:
     """Minimise eq. (9) over the concatenated parameters of `sensor_types` (one entry per sensor).
 
-    Sensors start where CC's species would (each type's `sample_initial`, drawn again up to 20 times while it
-    stands too close to the sensors drawn before it, as `CooperativeCMA._add_species` does); pycma's own box
-    handling keeps them in [0, 1]. `sigma0` is the initial step in (m, degrees), as CC's. The run stops by
-    `stop`: patience and iterations in CMA-ES generations, `max_evaluations` in single-sensor densities, CC's
-    unit (each network scored costs n; `evaluations` and `history` [[evaluations, best NPDE], ...], whose first
-    entry is the start, count them).
-
-    Feasibility as CC's (`apart(type_a, q_a, type_b, q_b)` is CC's keep-apart hook, None for none): a candidate
-    with `polish.violations` (sensors whose type's `feasible` fails, pairs too close) is given 1 + 0.1 x their
-    count, as the polish does, without computing its densities, and is never taken as the best. If no
-    candidate was feasible the result has no sensors, NPDE inf and a stop reason that says so.
-
-    The target stops it by CC's rule (`stop.covered_threshold`): the best is at or below t - 2 sqrt(t / m) on its
-    own samples and, given `validation` (another draw of the region), on those too (its densities counted).
+    Sensors start where CC's species would (`apart_start`); pycma keeps them in [0, 1]. `stop` counts patience
+    and iterations in generations and `max_evaluations` in densities (`history` [[evaluations, best NPDE], ...]
+    from the start). A candidate with `polish.violations` (CC's `apart` hook, None for none) gets 1 + 0.1 x
+    their count without densities and is never the best; with no feasible candidate the result has no sensors
+    and NPDE inf. The target stops it by CC's rule (`stop.covered_threshold`, on `validation` too if given).
     """
     t0 = time.perf_counter()
     rng = np.random.default_rng(seed)
@@ -52,12 +41,7 @@ def run_glob(evaluator: NPDEEvaluator, sensor_types: Sequence[SensorType], *, se
     if initial_params is None:
         initial_params = []
         for t in types:
-            q = t.sample_initial(rng)
-            for _ in range(20):  # with `apart`, a random start keeps away from the sensors already drawn
-                if apart_mask(apart, t, q, zip(types, initial_params)).all():
-                    break
-                q = t.sample_initial(rng)
-            initial_params.append(q)
+            initial_params.append(apart_start(t, rng, list(zip(types, initial_params)), apart))
     x0 = joint.encode(initial_params)
     opts = {"bounds": [0.0, 1.0], "seed": int(rng.integers(1, 2**31 - 1)), "verbose": -9,
             "CMA_stds": np.concatenate([unit_steps(t, sigma0) for t in types]),

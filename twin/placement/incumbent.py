@@ -19,16 +19,14 @@ NO_KEY = (math.inf, math.inf, math.inf)  # ranks after every layout
 
 
 class Incumbent:
-    """The best layout found so far and the order of layouts that decides it, with the target's tolerance, the
-    validation samples and the removal trial (Alg. 1's bookkeeping, beyond the paper: docs/paper.md).
-    Validation densities are reported to `spend` as they are computed (they count as evaluations)."""
+    """The best layout so far, the order of layouts, the target's tolerance, the validation samples and the
+    removal trial (beyond the paper: docs/paper.md). Validation densities are counted through `spend`."""
 
     def __init__(self, evaluator: NPDEEvaluator, validation: NPDEEvaluator | None, target_npde: float | None, *,
                  fixed_n: bool, contribution_factor: float, spend: Callable[[int], None]):
         self.evaluator = evaluator
-        # Beyond the paper: eq. (9) on samples the species never see (the same region, another draw). A layout
-        # counts as meeting the target only if these samples say so too (`key_of`): on its own samples a
-        # layout is fitted to where they happen to lie (the museum: 0.0048 on them, 0.0097 on fresh ones).
+        # Beyond the paper: a layout meets the target only if another draw of the region says so too (`key_of`):
+        # it is fitted to its own samples (the museum: 0.0048 on them, 0.0097 on fresh ones).
         self.validation = validation
         self.target_npde, self.fixed_n, self.contribution_factor = target_npde, fixed_n, contribution_factor
         self.spend = spend
@@ -50,9 +48,8 @@ class Incumbent:
 
     @property
     def tolerance(self) -> float:
-        """The NPDE that counts as covered (`covered_threshold` of the target `stop.target_npde` on this region's
-        samples), so that fresh samples see a covered layout meet the target too; -1 without a target, and the
-        paper's order holds (lowest NPDE, ties to fewer sensors)."""
+        """The NPDE that counts as covered (`covered_threshold` of the target on this region's samples); -1
+        without a target (the paper's order: lowest NPDE, ties to fewer sensors)."""
         return covered_threshold(self.target_npde, self.evaluator.region.size)
 
     @property
@@ -65,16 +62,15 @@ class Incumbent:
         return self.trial_for == self.key
 
     def target_met(self, since_best: int) -> bool:
-        """The stop at the target, beyond the paper: the incumbent is covered (`tolerance`) and it has one sensor,
-        or its removal trial (one sensor fewer) has had a patience window (`since_best` >= 0) and failed."""
+        """Beyond the paper: the incumbent is covered and has one sensor, or its removal trial (one sensor fewer)
+        had a patience window (`since_best` >= 0) and failed."""
         if not self.layout or not self.covered:
             return False
         return self.fixed_n or len(self.layout) == 1 or (self.tried and since_best >= 0)
 
     def key_of(self, npde_value: float, sensors: list[Sensor]) -> tuple[float, int, float]:
-        """Order of layouts: NPDE clipped at the target (covered layouts tie), then fewer sensors, then NPDE. A
-        layout covered on its own samples but not on the validation ones ranks after every covered layout and
-        before every one that is not covered on its own samples, by its NPDE alone."""
+        """Order of layouts: NPDE clipped at the target (covered ones tie), then fewer sensors, then NPDE. Covered
+        on its own samples but not on the validation ones, a layout ranks between the two groups, by NPDE."""
         n, tol = len(sensors), self.tolerance
         if npde_value > tol:
             return (npde_value, n, npde_value)
@@ -87,8 +83,8 @@ class Incumbent:
 
     def consider(self, current: float, population: Sequence[Species],
                  contributions: Callable[[], dict[int, float]]) -> bool:
-        """Beyond the paper's bookkeeping: the network 𝔋 of `population`, of NPDE `current` (eq. 9), becomes the
-        incumbent if it is better in the order of layouts and meets (6); True if it did."""
+        """The network 𝔋 of `population` (NPDE `current`, eq. 9) becomes the incumbent if it is better in the
+        order of layouts and meets (6); True if it did."""
         if (max(current, self.tolerance), len(population), current) >= self.key:
             return False  # not better even if the validation samples agreed
         key = self.key_of(current, [sp.sensor(sp.es.x) for sp in population])
@@ -109,8 +105,7 @@ class Incumbent:
                                                  contribution_threshold(self.contribution_factor, n))
 
     def rescore(self, evaluator: NPDEEvaluator, validation: NPDEEvaluator | None) -> None:
-        """The environment model changed: the incumbent is scored on the new one (an NPDE of the old one would
-        not compare)."""
+        """The environment model changed: the incumbent is scored on the new one."""
         self.evaluator, self.validation = evaluator, validation
         if self.layout:
             self.npde = score_layout(evaluator, self.layout)

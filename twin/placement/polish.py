@@ -1,16 +1,10 @@
 """Beyond the paper: a joint polish of CC's final layout, one CMA-ES (pycma) over every sensor at once.
 
-Alg. 1 improves one species at a time against the others' representatives. Where two footprints meet, a better
-layout often needs both sensors to move together (one drone up while the other comes down), and no single
-species' step is accepted for that. Started at CC's incumbent with a small step, a CMA-ES over all sensors makes
-those moves (the building's known map, session 6). pycma rather than the species' elitist
-(1+λ) rule, because its weighted recombination and full covariance learn the joint moves: from one building
-start the (1+λ) rule stalled at 0.138-0.141, where variants of this polish reached 0.114-0.132 (session 6, in
-git's history of BUILD_NOTES.md). The sensors keep their number and types. A candidate that collides (its type's
-`feasible`) or puts two robots too close (`apart`) is penalised and never taken, nor one that breaks constraint
-(6): the result is as feasible as the start.
-
-Before it, `swap.py` re-chooses which poses the fleet holds; the polish then moves them together.
+Alg. 1 moves one species at a time, but where two footprints meet both sensors must move together (one drone up
+while the other comes down). pycma's weighted recombination and full covariance learn such joint moves: from one
+building start the species' (1+λ) rule stalled at 0.138-0.141, this polish reached 0.114-0.132 (session 6). The
+sensors keep their number and types; collisions, robots too close and breaks of (6) are never taken. Before it,
+`swap.py` re-chooses which poses the fleet holds.
 """
 from __future__ import annotations
 
@@ -31,9 +25,8 @@ from .species import JointParams, unit_steps
 
 @dataclass
 class Polished:
-    """The polish's outcome: `layout` (contributions set), its `npde`, the sensor densities it cost
-    (`evaluations`, the start's among them), `generations`, and `history` [[evaluations, npde of the best],
-    ...], whose first entry is the start."""
+    """The polish's outcome: `layout` (contributions set), its `npde`, the densities it cost (the start's
+    among them), `generations`, and `history` [[evaluations, npde of the best], ...] from the start."""
 
     layout: list[PlacedSensor]
     npde: float
@@ -53,24 +46,17 @@ def polish_layout(evaluator: NPDEEvaluator, layout: list[PlacedSensor], *, apart
                   patience: int = 100, min_improvement: float = 1e-4, max_evaluations: int | None = None,
                   contribution_factor: float | None = 0.25, restarts: int = 3, popsize: int | None = None,
                   seed: int = 0) -> Polished:
-    """Minimise eq. (9) over the concatenated normalised parameters of `layout`'s sensors with pycma's CMA-ES,
-    from the layout itself with step `sigma0` in (m, degrees) (default: CC's floor γ, where Alg. 1's species
-    stopped shrinking; `popsize` None is pycma's).
+    """Minimise eq. (9) over the joint normalised parameters of `layout` with pycma, from the layout with step
+    `sigma0` (m, degrees; default CC's floor γ).
 
-    A candidate that collides or stands too close gets 2 + 0.1 x its `violations`, worse than any layout (eq. 9
-    plus (6)'s shortfall is at most 1 + T_c) and more so the more is wrong, so CMA-ES turns back. A layout's
-    fitness is eq. (9) plus (6)'s shortfall (T_c less its least contribution, eq. 11; 0 when (6) holds), so
-    CMA-ES turns towards (6). The best is taken only among candidates that fit and meet constraint (6) (every
-    relative contribution at least contribution_factor / n; None: no such rule, as for a fixed n). Periodic
-    parameters (yaw) are unbounded and wrap; the others stay in the box.
-
-    A run stops when `patience` generations (twice as many at its start, where the step first has to shrink
-    for robots pressed against each other) improved the NPDE by less than `min_improvement` in all. Then
-    CMA-ES starts again from the best, `restarts` times: where one run ends depends much on its seed and
-    settings (0.114 to 0.132 from one building start). All stops once `max_evaluations` sensor densities were spent.
-
-    A start that breaks (6) is not a result: the polish then returns the best layout that meets it, or `npde`
-    inf if none did; until one does, restarts go from the best candidate pycma saw."""
+    Fitness: eq. (9) plus (6)'s shortfall (T_c = contribution_factor / n less the least contribution, eq. 11),
+    so CMA-ES turns towards (6); a candidate that collides or stands too close gets 2 + 0.1 x its `violations`,
+    worse than any layout (at most 1 + T_c). Only candidates that fit and meet (6) (None: no rule) are taken.
+    Yaw wraps; the rest stays in the box. A run stops when `patience` generations (twice as many at its start)
+    gained less than `min_improvement`; CMA-ES then restarts from the best `restarts` times (one building
+    start ends anywhere in 0.114-0.132), until `max_evaluations` densities are spent. A start that breaks (6)
+    is no result: the best layout meeting it comes back (`npde` inf if none), and restarts go from the best
+    candidate pycma saw until one does."""
     joint = JointParams([s.sensor_type for s in layout])
     types, periodic = joint.types, joint.periodic
 
@@ -136,10 +122,9 @@ def polish_layout(evaluator: NPDEEvaluator, layout: list[PlacedSensor], *, apart
 
 
 def exchanges(layout: list[PlacedSensor], apart=None) -> list[list[PlacedSensor]]:
-    """The layouts made from `layout` by two robots of one kind (one body) and of two types (two cameras or
-    mounts) trading poses, where each pose is in its new type's box and the layout still fits (`violations`).
-    Alg. 1 and the polish move robots continuously and keep them apart, so two robots side by side never trade
-    places: the order of mounts along a crowded front stays the one Alg. 1 first found."""
+    """The layouts made from `layout` by two robots of one kind and two types (cameras or mounts) trading
+    poses, each pose in its new type's box and the layout still fitting. Moving continuously and kept apart, two
+    robots side by side never trade places in Alg. 1 or the polish."""
     out = []
     for i, j in itertools.combinations(range(len(layout)), 2):
         a, b = layout[i], layout[j]
@@ -157,13 +142,10 @@ def exchanges(layout: list[PlacedSensor], apart=None) -> list[list[PlacedSensor]
 def polished_result(evaluator: NPDEEvaluator, result: PlacementResult, *, max_evaluations: int | None = None,
                     cap: int | None = None, start: list[PlacedSensor] | None = None, step: str = "polish",
                     **kwargs) -> PlacementResult:
-    """`result` (CC's) with its layout polished (`polish_layout`, `kwargs`): evaluations, history and wall time
-    go on from where CC stopped, and an event (iterations, "polish", sensors, NPDE after it) records the step.
-    Where two robots of the polished layout could trade poses (`exchanges`), each trade is polished too, with
-    an equal share of as many densities again (of what `cap` leaves, if less), and the best layout is kept. The
-    polish starts from `start` if given (a layout that breaks (6): the polish's penalty turns it to (6); the
-    event's `step` names it), else from `result`'s layout; it is kept if better. A result without sensors (no
-    incumbent) is returned as it is."""
+    """`result` (CC's) with its layout polished (`polish_layout`, `kwargs`) from `start` if given (the mend's,
+    which breaks (6)), else from its own; kept if better, recorded by an event named `step`. Each trade of the
+    polished layout (`exchanges`) is polished too, sharing as many densities again (less if `cap` says so).
+    A result without sensors is returned as it is."""
     if not result.sensors and not start:
         return result
     t0 = time.perf_counter()

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 import shapely
 
-from .camera import Camera, pixel_density_T
+from .camera import Camera, pixel_density_many
 from .cost import Region, uniform_required_density
 from .species import pose_downward
 
@@ -73,30 +73,19 @@ def covered_area(camera: Camera, z: float, density: float, *, cell: float) -> fl
     p_WQ = np.vstack([xx.ravel(), yy.ravel(), np.zeros(xx.size)])
     n_W = np.zeros_like(p_WQ)
     n_W[2] = 1.0
-    d = pixel_density_T(camera, pose_downward(0.0, 0.0, z, 0.0), p_WQ, n_W)
+    d = pixel_density_many(camera, pose_downward(0.0, 0.0, z, 0.0)[None], p_WQ, n_W)[0]
     return float((d >= density).sum()) * cell * cell
 
 
 def single_camera_limit(camera: Camera, density: float, *, z_bounds=(0.05, 10.0), cell: float = 0.005
                         ) -> CoverageLimit:
-    """A_1(d): maximise `covered_area` over the altitude (a coarse scan, then golden-section refinement)."""
+    """A_1(d): maximise `covered_area` over the altitude (a coarse scan, then scipy's bounded Brent search)."""
+    from scipy.optimize import minimize_scalar
     zs = np.linspace(*z_bounds, 60)
-    areas = [covered_area(camera, z, density, cell=cell * 4) for z in zs]
-    k = int(np.argmax(areas))
+    k = int(np.argmax([covered_area(camera, z, density, cell=cell * 4) for z in zs]))
     lo, hi = zs[max(k - 1, 0)], zs[min(k + 1, len(zs) - 1)]
-    g = (math.sqrt(5) - 1) / 2
-    a, b = hi - g * (hi - lo), lo + g * (hi - lo)
-    fa, fb = covered_area(camera, a, density, cell=cell), covered_area(camera, b, density, cell=cell)
-    for _ in range(30):
-        if fa > fb:
-            hi, b, fb = b, a, fa
-            a = hi - g * (hi - lo)
-            fa = covered_area(camera, a, density, cell=cell)
-        else:
-            lo, a, fa = a, b, fb
-            b = lo + g * (hi - lo)
-            fb = covered_area(camera, b, density, cell=cell)
-    z = (lo + hi) / 2
+    z = float(minimize_scalar(lambda z: -covered_area(camera, z, density, cell=cell), bounds=(lo, hi),
+                              method="bounded", options={"xatol": 1e-6 * (hi - lo)}).x)
     return CoverageLimit(density=density, area=covered_area(camera, z, density, cell=cell), z=z)
 
 

@@ -1,7 +1,5 @@
-"""The 3D region of interest (Sec. IV, eq. 9): samples where rays through uniformly random pixels of the
-virtual camera hit the scene, with their surface normals; optionally only those inside a bounding box
-(the damaged-building case, Fig. 6), or, beyond the paper, every surface in the box sampled by area.
-"""
+"""The 3D region of interest (Sec. IV, eq. 9): where rays through uniform pixels of the virtual camera hit the
+scene, with normals, optionally in a box (Fig. 6); or, beyond the paper, every surface in the box by area."""
 from __future__ import annotations
 
 import numpy as np

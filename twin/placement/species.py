@@ -1,8 +1,5 @@
-"""Sensor types: how a species' parameter vector s becomes a camera pose X_WC (Sec. V-B, heterogeneous species).
-
-Each type owns its camera, its parameter bounds (the search box that normalises σ and γ), which dimensions are
-angles, how a fresh species is initialised, and how many sensors of the type the fleet has.
-"""
+"""Sensor types: how a species' parameters s become a camera pose X_WC (Sec. V-B, heterogeneous species). Each
+type owns its camera, its search box (which normalises σ and γ), its angles, its starts and its count."""
 from __future__ import annotations
 
 import abc
@@ -69,9 +66,8 @@ class SensorType(abc.ABC):
 
     def aim(self, p_W: np.ndarray, n_W: np.ndarray, required: float, rng: np.random.Generator,
             spread: float = 0.0):
-        """Parameters of a pose that looks at the surface point p_W (normal n_W) from where it would reach the
-        `required` density, or None if this type cannot (then a new species starts at random). `spread` (rad)
-        is how far the stand-off direction may turn from the normal (0: along it)."""
+        """Parameters of a pose looking at p_W (normal n_W) from where it reaches the `required` density, the
+        stand-off turned up to `spread` rad off the normal; None if this type cannot (a random start then)."""
         return None
 
     def xyz_rpy_deg(self, params) -> tuple[list[float], list[float]]:
@@ -109,11 +105,8 @@ class JointParams:
 
 @dataclass
 class DownwardCamera2D(SensorType):
-    """Sec. VI-A: a camera hovering over a floor, looking straight down, s = [x, y, z, θ].
-
-    Bounds: x, y over `xy_bounds` ((xmin, ymin), (xmax, ymax)), z over `z_bounds`, θ over [0, 2π) (wraps).
-    A new species starts at x, y uniform inside `init_polygon`, z uniform in `z_init`, θ uniform.
-    """
+    """Sec. VI-A: a camera hovering over a floor, looking straight down, s = [x, y, z, θ] in `xy_bounds`,
+    `z_bounds` and [0, 2π) (wraps); a new species starts uniform in `init_polygon`, `z_init` and θ."""
 
     camera: Camera
     xy_bounds: tuple[tuple[float, float], tuple[float, float]]
@@ -147,13 +140,10 @@ class DownwardCamera2D(SensorType):
 
 
 class RobotCamera(SensorType):
-    """A robot of the 3D fleet (Sec. VI-B): its body pose from the parameters, its camera fixed on the body.
-
-    ground: s = [x, y, yaw] on the floor; aerial: s = [x, y, z, yaw]. `X_BC` is the camera in the body frame;
-    `free(params) -> bool` says whether the robot fits there with its clearance (on the true geometry, the exact check
-    `plant.clearance.ClearanceChecker.free`; on a map, the planning world's);
-    infeasible candidates are never accepted by the optimisers.
-    """
+    """A robot of the 3D fleet (Sec. VI-B): ground s = [x, y, yaw], aerial s = [x, y, z, yaw]; `X_BC` is the
+    camera on the body; `free(kind, params)` whether the robot fits there (the exact check on the true geometry,
+    `plant.clearance.ClearanceChecker.free`, or the map's planning world); the optimisers never take a pose
+    that does not fit."""
 
     def __init__(self, *, name: str, kind: str, camera: Camera, X_BC: np.ndarray, xy_bounds, z_bounds=None,
                  max_count: int, free=None):
@@ -193,11 +183,9 @@ class RobotCamera(SensorType):
         raise RuntimeError(f"no collision-free pose found for a {self.kind} robot in its bounds")
 
     def aim(self, p_W, n_W, required, rng, spread: float = 0.0):
-        """Stand off the surface along its horizontal normal, turned by an angle uniform in ±`spread` (none
-        by default: CC's species), at 0.5-0.9 of the distance where the camera's on-axis density equals
-        `required` (that distance times sqrt(cos) of the angle off the normal, as eq. 2's density falls with the
-        cosine), at the point's height (aerial), facing it. A sideways jitter adds a few degrees to the turn.
-        On a floor or ceiling the direction is random anyway; a spread there only brings the stand closer."""
+        """Stand off the surface along its horizontal normal (on a floor or ceiling: any side), turned by up to
+        ±`spread`, at 0.5-0.9 of the distance where the on-axis density is `required` (times sqrt(cos) of the
+        turn, as eq. 2 falls with the cosine), at the point's height (aerial), facing it, jittered sideways."""
         if not 0.0 <= spread < math.pi / 2:
             raise ValueError(f"spread must lie in [0, pi/2) rad, got {spread}")
         if required <= 0:

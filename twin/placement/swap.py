@@ -1,11 +1,9 @@
 """Beyond the paper: the fleet's robots re-chosen among candidate poses, by local search on eq. (9) itself.
 
-Alg. 1 moves one species at a time by small steps, so it keeps the places its species first found: a robot
-whose footprint half overlaps another's, or a robot it dropped under T_c, stays that way. Which poses the fleet
-should hold is a combinatorial choice (of the facility-location kind), and a local search over candidate poses
-makes it: add a candidate where a type has room, or put a candidate in a robot's place, whichever lowers eq. (9)
-most, until no move does. It sees eq. (9) exactly (f_c, occlusion and all), so what it keeps is a real layout;
-the joint polish (`polish.py`) then refines it continuously. Measured on the suite: BUILD_NOTES.md, "Refinement and bounds".
+Alg. 1 moves species by small steps, so it keeps the places they first found (a footprint half over another's
+stays so). Which poses to hold is a facility-location choice: add a candidate where a type has room, or put one
+in a robot's place, whichever lowers eq. (9) most, until no move does; the joint polish (`polish.py`) then
+refines it. Measured on the suite: BUILD_NOTES.md, "Refinement and bounds".
 """
 from __future__ import annotations
 
@@ -23,16 +21,13 @@ from .result import PlacedSensor, PlacementResult
 def swapped_layout(evaluator: NPDEEvaluator, layout: list[PlacedSensor], fleet, *, rng: np.random.Generator,
                    apart=None, per_type: int = 1000, contribution_factor: float | None = 0.25,
                    max_evaluations: int | None = None) -> tuple[list[PlacedSensor], float | None, int]:
-    """The best layout the 1-swap local search finds over the layout's own poses and `per_type` candidates per
-    type of `fleet` (`bounds.candidate_poses`: aimed at samples as CC's species start, or free), each type's
-    `max_count` kept. A move adds a candidate or replaces one robot by a candidate; the move taken lowers eq. (9)
-    most among those that keep the robots apart (`apart`) and meet constraint (6) (T_c = contribution_factor / n;
-    None: no such rule). It starts from the layout and from no robot (then its first moves are the greedy of max
-    coverage) and keeps the better. With `max_evaluations`, the candidates are fewer so that all densities fit.
-    Poses of the layout that are no longer free (a map that changed in the closed loop) are left out, and so
-    are types with no robot left. Returns the layout, its NPDE (None when nothing beat the given layout, which
-    comes back in `canonical_order`), and the sensor densities it cost (each pose's once; 0 when there was no
-    room for a candidate)."""
+    """The best layout the 1-swap local search finds over the layout's poses (those still free) and `per_type`
+    candidates per type of `fleet` with robots left (`bounds.candidate_poses`), each type's `max_count` kept. A
+    move adds a candidate or replaces a robot by one: the one lowering eq. (9) most that keeps robots apart and
+    meets (6) (T_c = contribution_factor / n; None: no rule). It runs from the layout and from no robot (a
+    greedy of max coverage first) and keeps the better; `max_evaluations` cuts the candidates. Returns the
+    layout, its NPDE (None when nothing beat the layout, returned in `canonical_order`) and the densities it
+    cost (0 without room for a candidate)."""
     types, layout = [t for t in fleet if t.max_count > 0], canonical_order(layout, fleet)
     if max_evaluations is not None:
         per_type = min(per_type, (max_evaluations - len(layout)) // max(1, len(types)))
@@ -53,9 +48,8 @@ def swapped_layout(evaluator: NPDEEvaluator, layout: list[PlacedSensor], fleet, 
 
 
 def canonical_order(sensors, fleet) -> list[PlacedSensor]:
-    """`sensors` by their type's place in `fleet`, then by parameters: one order whatever CC's species' (a
-    result.json lists robots by name), so that the swap and the polish after it (pycma is not invariant to the
-    order) are functions of the layout."""
+    """`sensors` by their type's place in `fleet`, then by parameters: so that the swap and the polish (pycma
+    is not invariant to the order) are functions of the layout, whatever CC's species' order."""
     order = {id(t): i for i, t in enumerate(fleet)}
     return sorted(sensors, key=lambda s: (order.get(id(s.sensor_type), len(order)),
                                           tuple(np.asarray(s.params, float))))
@@ -125,8 +119,7 @@ class _LocalSearch:
 
 def swapped_result(evaluator: NPDEEvaluator, result: PlacementResult, fleet, *, seed: int = 0,
                    **kwargs) -> PlacementResult:
-    """`result` (CC's) with its layout re-chosen by `swapped_layout` (`kwargs`); evaluations, history and wall
-    time go on from where CC stopped, and an event (iterations, "swap", sensors, NPDE after it) records it."""
+    """`result` (CC's) with its layout re-chosen by `swapped_layout` (`kwargs`), recorded by a "swap" event."""
     t0 = time.perf_counter()
     layout, npde, spent = swapped_layout(evaluator, result.sensors, fleet, rng=np.random.default_rng([seed, 23]),
                                          **kwargs)
