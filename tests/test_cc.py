@@ -398,6 +398,25 @@ def test_the_swap_adds_an_unused_robot_where_it_lowers_the_npde_most():
     assert f is None and sorted(s.params.tolist() for s in out) == sorted(s.params.tolist() for s in three)
 
 
+def test_the_grown_layout_adds_the_candidate_that_lowers_the_npde_most_whatever_constraint_6_says():
+    from twin.placement.swap import grown_layout
+    ev = NPDEEvaluator(patches_region(PATCHES))
+    t = sensor_type(max_count=3)
+    two = _over(t, PATCHES[:2])
+    grown, spent = grown_layout(ev, two, [t], rng=np.random.default_rng(0), per_type=300)
+    assert spent == 300 + 2 and len(grown) == 3 and grown[:2] == two
+    newcomer = grown[2].params[:2]
+    assert int(np.argmin([np.hypot(*(newcomer - np.array(c))) for c in PATCHES])) == 2  # the patch nobody saw
+    assert score_layout(ev, grown) < score_layout(ev, two) - 0.05  # random candidates only (2D cameras do not aim)
+    # a covered region: the newcomer removes nothing (under any T_c) and still comes, as the polish's start
+    full = _over(sensor_type(max_count=4), PATCHES)
+    grown, _ = grown_layout(ev, full, [full[0].sensor_type], rng=np.random.default_rng(0), per_type=50)
+    score_layout(ev, grown)
+    assert len(grown) == 4 and grown[3].contribution == 0.0
+    # no room in the fleet (three robots of three): no start, no densities
+    assert grown_layout(ev, _over(t, PATCHES), [t], rng=np.random.default_rng(0)) == (None, 0)
+
+
 def test_the_swap_moves_a_robot_off_a_patch_another_already_covers_when_the_fleet_has_no_room():
     # a move that only adds could not do it: two robots over patch 0 and a fleet of two; one belongs over patch 1
     from twin.placement.swap import swapped_layout

@@ -426,10 +426,30 @@ def test_the_lowest_network_that_broke_constraint_6_is_polished_until_it_meets_i
     problem = build_problem3d(scenario, seed=1)
     r = run_placement3d(problem, algorithm="cc", seed=1)
     pair = [e for e in r.events if e[1] == "best"][-1]  # CC's incumbent
-    mended = r.events[-1]
-    assert mended[1] == "mend"
+    mended = next(e for e in r.events if e[1] == "mend")
     assert pair[2] < mended[2] == len(r.sensors)  # more robots than the incumbent: the lowest network's
-    assert r.npde == mended[3] < pair[3] - 0.01  # at least a point of NPDE better
+    assert r.npde <= mended[3] < pair[3] - 0.01  # at least a point of NPDE better (the grow after it may add)
     assert score_layout(problem.evaluator, r.sensors) == pytest.approx(r.npde)
     t_c = contribution_threshold(scenario.optimiser.contribution_factor, len(r.sensors))
     assert all(s.contribution >= t_c for s in r.sensors)
+
+
+def test_a_layout_one_robot_short_of_the_fleet_grows_by_its_best_candidate_until_it_meets_constraint_6():
+    # The two-view warehouse, seed 3: Alg. 1, the swap, the polish and the mend end with five robots of six. A
+    # sixth can remove T_c = 1/24 of the error only if the others make room for it, a joint move no species
+    # makes. The refinement polishes the layout plus the candidate that lowers eq. (9) most ("grow"), with (6)'s
+    # shortfall as a penalty, and keeps it only if it is lower and every robot meets (6).
+    from twin.placement.cost import contribution_threshold
+    from twin.placement.result import score_layout
+    scenario = load_scenario(ROOT / "scenarios/warehouse_two_views.yaml")
+    problem = build_problem3d(scenario, seed=3)
+    r = run_placement3d(problem, algorithm="cc", seed=3)
+    before, grown = r.events[-2], r.events[-1]
+    assert before[1] == "mend" and grown[1] == "grow"
+    assert grown[2] == before[2] + 1 == len(r.sensors) == sum(t.max_count for t in problem.types)
+    assert r.npde == grown[3] < before[3]
+    assert score_layout(problem.evaluator, r.sensors) == pytest.approx(r.npde)
+    t_c = contribution_threshold(scenario.optimiser.contribution_factor, len(r.sensors))
+    assert all(s.contribution >= t_c for s in r.sensors)
+    checker = problem.checker
+    assert all(checker.free(s.sensor_type.kind, s.params) for s in r.sensors)  # the exact check on the geometry

@@ -22,7 +22,7 @@ from .placement.dgc import DGCModel, area_per_pixel_cost, run_dgc
 from .placement.glob import run_glob
 from .placement.greedy import run_greedy
 from .placement.polish import polished_result
-from .placement.swap import canonical_order, swapped_result
+from .placement.swap import canonical_order, grown_layout, swapped_result
 from .placement.polygon2d import CoverageLimit, polygon_region, sensor_lower_bound, single_camera_limit
 from .placement.result import PlacedSensor, PlacementResult, score_layout
 from .placement.species import DownwardCamera2D
@@ -147,18 +147,14 @@ def cc_config(scenario: Scenario) -> CCConfig:
 
 
 def refined(evaluator, result: PlacementResult, o, *, apart=None, fleet=(), seed: int = 0) -> PlacementResult:
-    """Beyond the paper, the refinement step after Alg. 1 (`optimiser.refine`, on by default; BUILD_NOTES.md,
-    "Refinement and bounds"). Given `fleet` (a 3D fleet's robot types) and (6), which poses the robots hold is
-    chosen again over candidate poses (`swap.swapped_result`: Alg. 1 keeps the places its species first found);
-    then one CMA-ES polishes all the sensors at once (`polish.polished_result`: where footprints meet, two must
-    move together), from Alg. 1's floor γ, with Alg. 1's patience. It spends as many densities again as Alg. 1
-    did at most (within `max_evaluations`, checked between generations), half of it at most on the swap, and
-    as much again where robots of two types of one kind can trade poses (`polish.exchanges`). Where Alg. 1's
-    lowest network (met (6) or not; in the closed loop, since the map last changed) is below the polished
-    incumbent, which means it broke (6) on a known map, the polish starts from it too, with as much again
-    ("mend": its penalty, (6)'s shortfall, leads it to (6)). Without a fleet (2D) or (6) (a fixed n)
-    there is no swap. A result that met the target or is covered (`covered_threshold`: the step never drops a
-    sensor, so it cannot better it), or has no incumbent, is returned as it is."""
+    """Beyond the paper, the refinement step after Alg. 1 (`optimiser.refine`; BUILD_NOTES.md, "Refinement and
+    bounds"). Given `fleet` (a 3D fleet's types) and (6), the robots' poses are chosen again over candidates
+    (`swap.swapped_result`), then one CMA-ES polishes all the sensors at once from Alg. 1's floor γ
+    (`polish.polished_result`) within as many densities again as Alg. 1 spent (half at most on the swap), and as
+    much again where robots of one kind can trade poses. Under (6) the polish also starts, with as much again
+    each, from Alg. 1's lowest network where it is lower ("mend"; in the loop, since the map changed) and from
+    the layout plus its best candidate where a type has room (`swap.grown_layout`, "grow"): (6)'s shortfall in
+    its fitness leads both to (6). A result that met the target or is covered is returned as it is."""
     if not o.refine or not result.sensors or result.stop_reason == "target" or \
             result.npde <= covered_threshold(o.target_npde, evaluator.region.size):
         return result
@@ -176,11 +172,15 @@ def refined(evaluator, result: PlacementResult, o, *, apart=None, fleet=(), seed
     room = lambda r: None if o.max_evaluations is None else o.max_evaluations - r.evaluations  # noqa: E731
     out = polished_result(evaluator, result, max_evaluations=left - (result.evaluations - start),
                           cap=room(result), **kw)  # the cap holds the trades too
+    def again(r: PlacementResult, layout: list, step: str) -> PlacementResult:  # another start, as much again
+        cap = room(r)
+        return polished_result(evaluator, r, start=canonical_order(layout, fleet), step=step, cap=cap,
+                               max_evaluations=left if cap is None else min(left, cap), **kw)
     if factor is not None and result.lowest and result.lowest[0] < out.npde - 1e-12:
-        cap = room(out)
-        out = polished_result(evaluator, out, start=canonical_order(result.lowest[1], fleet), step="mend",
-                              cap=cap, max_evaluations=left if cap is None else min(left, cap), **kw)
-    return out
+        out = again(out, result.lowest[1], "mend")
+    grown, spent = grown_layout(evaluator, out.sensors, fleet, rng=np.random.default_rng([seed, 29]),
+                                apart=apart) if fleet and factor is not None else (None, 0)
+    return again(replace(out, evaluations=out.evaluations + spent), grown, "grow") if grown else out
 
 
 def run_algorithm(problem: Problem2D, *, algorithm: str, seed: int, n: int | None = None,

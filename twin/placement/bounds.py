@@ -1,8 +1,7 @@
 """Lower bounds on the NPDE a fleet can reach: the "physical limit" of Sec. VI-B, over real footprints.
 
-Eq. (7)-(9) give a sample i the score 1 - f_e = min(1, f_c(S, i) / d(s_v, i)), and f_c = max (eq. 8) or a p-norm
-(p >= 1) is never more than the sum of the sensors' densities. So for any layout drawn from a set of candidate
-poses, 1 - NPDE <= the optimum of the programme
+Eq. (7)-(9) score a sample 1 - f_e = min(1, f_c(S, i) / d(s_v, i)), and f_c (max, eq. 8, or a p-norm, p >= 1) is
+at most the sum of the densities. So for any layout of candidate poses, 1 - NPDE <= the optimum of
 
     max  Σ_i w_i z_i / Σ_i w_i
     s.t. z_i <= Σ_k a_ki x_k,   0 <= z_i <= 1         (a sample counts once; overlapping footprints add up)
@@ -10,14 +9,11 @@ poses, 1 - NPDE <= the optimum of the programme
          Σ_{k in g} x_k <= 1 for every group g       (candidates too close for two robots)
          x_k in {0, 1} (or [0, 1]: the LP relaxation, a weaker bound)
 
-with a_ki = min(1, d(s_k, i) / d(s_v, i)) the score candidate k alone gives sample i. A layout's binary x is
-feasible, so the optimum (or, stopped early, the solver's dual bound) bounds its NPDE from below: the NPDE the
-fleet would reach if its real footprints (occlusion and all) did not overlap. It is a bound for layouts made of
-the candidates; `bounds3d.fleet_bound` chooses them.
-
-With f_c = max (eq. 8) a sample takes its best sensor's score, so the exact programme assigns each sample to one
-sensor (y_ki, Σ_k y_ki <= 1, y_ki <= x_k) and overlaps no longer add up. `max_fusion_bound` bounds it through
-its Lagrangian dual, which stays cheap where the programme itself (K x m assignments) is too large for HiGHS.
+with a_ki = min(1, d(s_k, i) / d(s_v, i)), candidate k's score alone. A layout's x is feasible, so the optimum (or
+the solver's dual bound) bounds its NPDE from below, for layouts of the candidates (`bounds3d.fleet_bound` chooses
+them): the NPDE the fleet would reach if its real footprints did not overlap. Under f_c = max each sample takes
+its best sensor's score, an assignment (y_ki, Σ_k y_ki <= 1, y_ki <= x_k) too large for HiGHS; `max_fusion_bound`
+bounds it through its Lagrangian dual.
 """
 from __future__ import annotations
 

@@ -19,13 +19,9 @@ DEFAULT_HALF_ANGLE = 1e-3
 
 @dataclass(frozen=True)
 class Camera:
-    """A pinhole camera on a discrete sensor matrix (Sec. III).
-
-    `focal` and `pixel_size` share one unit (mm and mm, m and m, or px and px), so both the paper's 2D camera
-    (f = 10 mm, u = v = 10 µm) and the Kinect (f = 531 px, u = v = 1 px) are written as in the paper.
-    `fov_deg` = (Θ, Φ): full horizontal (about the camera's y axis) and vertical (about x) fields of view.
-    `range` = (near, far): depth along the optical axis (Drake's DepthRange convention), in the points' unit.
-    """
+    """A pinhole camera on a discrete sensor matrix (Sec. III). `focal` and `pixel_size` share a unit (the paper's
+    2D camera: 10 mm and 10 µm; the Kinect: 531 px and 1 px); `fov_deg` = (Θ, Φ), full horizontal (about the
+    camera's y) and vertical fields of view; `range` = (near, far) along the optical axis (Drake's DepthRange)."""
 
     focal: float
     pixel_size: tuple[float, float] = (1.0, 1.0)

@@ -1,8 +1,8 @@
 """The elitist (1+λ)-CMA-ES of one species (Igel, Hansen, Roth 2007), with Alg. 1's anti-contraction floor.
 
-Works in the species' normalised parameter box [0, 1]^N: σ and γ arrive as fractions of the search range, per
-coordinate, converted from the scenario's metres and degrees (`Species.unit_steps`).
-Update rules: Igel, Hansen and Roth (2007), the same as DEAP's `StrategyOnePlusLambda`, which the paper used. Ask/tell: `ask()` returns λ candidates, `tell()` takes their fitnesses (lower is better).
+In the species' normalised box [0, 1]^N (σ and γ per coordinate, from metres and degrees: `species.unit_steps`).
+The update rules are DEAP's `StrategyOnePlusLambda`, which the paper used; `ask()` gives λ candidates, `tell()`
+takes their fitnesses (lower is better).
 """
 from __future__ import annotations
 
@@ -17,15 +17,10 @@ def success_target(lambda_: int) -> float:
 
 
 class OnePlusLambdaCMA:
-    """State of one species: parent h, step σ, covariance C, evolution path p_c, smoothed success p_succ.
-
-    x0: (N,) initial parent in [0, 1]^N; sigma0: initial step (paper: 0.3), a number or (N,) per coordinate
-        (then σ starts at its largest entry and C at diag((sigma0 / σ)²)); lambda_: offspring per generation;
-    gamma: Alg. 1 lines 12-13, the floor under the search distribution (0 disables it), a number or (N,), applied to
-        every per-coordinate standard deviation σ√C_ii (`floor="std"`, the default) or, literally as
-        printed in the paper, to every diagonal entry of σ²C (`floor="variance"`); see BUILD_NOTES.md, "CC (Alg. 1)";
-    periodic: (N,) bool, dimensions that wrap (an angle) instead of being clipped to the box.
-    """
+    """One species: parent h from x0 (N,) in [0, 1]^N, step σ, covariance C, path p_c, smoothed success p_succ.
+    `sigma0` and `gamma` (Alg. 1 lines 12-13's floor; 0: none) are numbers or (N,): σ starts at sigma0's largest
+    entry, C at diag((sigma0 / σ)²); γ bounds every σ√C_ii (`floor="std"`) or, as printed, σ²C's diagonal
+    ("variance"; BUILD_NOTES.md, "CC (Alg. 1)"). `periodic` (N,) dimensions wrap instead of being clipped."""
 
     def __init__(self, x0, *, sigma0: float = 0.3, lambda_: int = 1, gamma: float = 0.0, floor: str = "std",
                  periodic=None, rng: np.random.Generator):

@@ -19,12 +19,8 @@ def run_greedy(evaluator: NPDEEvaluator, sensor_types: Sequence[SensorType], *, 
                sigma0: tuple[float, float] = (1.0, 45.0),
                contribution_factor: float = 0.25, target_npde: float | None = None,
                stop: StopCriteria = StopCriteria(), max_sensors: int | None = None) -> PlacementResult:
-    """Add sensors until the NPDE reaches `target_npde`, the fleet is used up, or the next sensor's relative
-    contribution (eq. 11) falls below T_c = factor / n, in which case it is not placed.
-
-    Each placement tries every sensor type with a free slot and keeps the best; `stop` applies to each
-    single-sensor CMA-ES (in generations).
-    """
+    """Add sensors (the best of every type with a free slot, each by a CMA-ES stopped by `stop`) until the NPDE
+    reaches `target_npde`, the fleet is used up, or the next one's contribution (eq. 11) is under factor / n."""
     t0 = time.perf_counter()
     rng = np.random.default_rng(seed)
     types = list(sensor_types)

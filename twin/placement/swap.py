@@ -47,6 +47,22 @@ def swapped_layout(evaluator: NPDEEvaluator, layout: list[PlacedSensor], fleet, 
     return out, f, len(poses)
 
 
+def grown_layout(evaluator: NPDEEvaluator, layout: list[PlacedSensor], fleet, *, rng: np.random.Generator,
+                 apart=None, per_type: int = 1000) -> tuple[list[PlacedSensor] | None, int]:
+    """Beyond the paper: `layout` plus the candidate (`per_type` per type with room) that lowers eq. (9) most, kept
+    apart, whatever (6) says (None without room), and the densities it cost: the polish's start towards one robot
+    more, where the network left too little error for a newcomer to remove T_c of it alone."""
+    types = [t for t in fleet if t.max_count > sum(s.sensor_type is t for s in layout)]
+    if not types:
+        return None, 0
+    poses = [(s.sensor_type, np.asarray(s.params, float)) for s in layout]
+    poses += candidate_poses(types, evaluator.region, rng, per_type)
+    D = evaluator.densities([Sensor(t.camera, t.X_WC(q)) for t, q in poses])
+    g = _LocalSearch(evaluator, poses, D, apart, None).scores(list(range(len(layout))))
+    k = int(np.argmin(g))
+    return (list(layout) + [PlacedSensor(*poses[k])] if np.isfinite(g[k]) else None), len(poses)
+
+
 def canonical_order(sensors, fleet) -> list[PlacedSensor]:
     """`sensors` by their type's place in `fleet`, then by parameters: so that the swap and the polish (pycma
     is not invariant to the order) are functions of the layout, whatever CC's species' order."""
@@ -84,6 +100,12 @@ class _LocalSearch:
                 ok &= self.type_ids != tid
         return ok
 
+    def scores(self, rest: list[int]) -> np.ndarray:
+        """(K,) eq. (9) of `rest` with each candidate added; inf for those that may not join (`allowed`)."""
+        g = self.evaluator.npde_with_each(self.evaluator.combination.partial(self.D[rest]), self.D)
+        g[~self.allowed(rest)] = np.inf
+        return g
+
     def meets_6(self, members: list[int]) -> bool:
         if self.factor is None or len(members) < 2:
             return True
@@ -92,17 +114,15 @@ class _LocalSearch:
 
     def run(self, members: list[int]) -> tuple[list[int], float]:
         """Best-improvement moves from `members` until none lowers eq. (9); (members, their NPDE)."""
-        ev, combination = self.evaluator, self.evaluator.combination
+        ev = self.evaluator
         f = ev.npde_of_densities(list(self.D[members]))
         while True:
             best, move = f - 1e-9, None
             for pos in [None, *range(len(members))]:  # None: add; else replace members[pos]
                 rest = members if pos is None else members[:pos] + members[pos + 1:]
-                partial = combination.partial(self.D[rest])
-                g = ev.npde_with_each(partial, self.D)
-                g[~self.allowed(rest)] = np.inf
+                g = self.scores(rest)
                 if self.factor is not None and rest:  # the new robot's own eq. (11) under T_c: (6) fails
-                    f_rest = ev.npde_of_partial(partial)
+                    f_rest = ev.npde_of_densities(list(self.D[rest]))
                     with np.errstate(divide="ignore", invalid="ignore"):
                         own = (f_rest - g) / (1.0 - g)
                     g[own < self.factor / (len(rest) + 1) - 1e-12] = np.inf

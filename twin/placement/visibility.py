@@ -33,12 +33,9 @@ def cast_rays(scene, origins: np.ndarray, directions: np.ndarray):
 
 
 class EmbreeVisibility:
-    """v(s, p) by occlusion rays from the camera centre to each sample point (lifted along its normal by
-    `offset`: on a voxel map, about one voxel, so the map's own staircase does not hide its samples).
-
-    `where` limits the rays to the samples that can have a density (in the field of view and range, facing
-    the camera): elsewhere d(s, p) = 0 whatever v says, so eq. (2) is unchanged and the rays are spared.
-    """
+    """v(s, p) by occlusion rays from the camera centre to each sample (lifted along its normal by `offset`: on a
+    voxel map about a voxel, so the map's staircase does not hide its samples); `where` spares the rays to
+    samples whose density is 0 anyway."""
 
     def __init__(self, V: np.ndarray, F: np.ndarray, points_W: np.ndarray, normals_W: np.ndarray, *,
                  offset: float = SURFACE_OFFSET, scene=None):
