@@ -368,16 +368,16 @@ def test_the_building_polish_improves_cc_and_keeps_robots_free_and_apart():
         "patience: 15}}"))
     problem = build_problem3d(scenario, seed=0)
     r = run_placement3d(problem, algorithm="cc", seed=0)
-    steps = [e[1] for e in r.events if e[1] in ("swap", "polish", "mend")]
-    mended = steps == ["swap", "polish", "mend"]  # Alg. 1's lowest network broke (6): polished too
-    assert mended or steps == ["swap", "polish"]  # the swap, then the polish in what is left
+    steps = [e[1] for e in r.events if e[1] in ("swap", "polish", "mend", "grow")]
+    extra = len(steps) - 2  # the mend (Alg. 1's lowest network broke (6)) and the grow (a type has room)
+    assert steps[:2] == ["swap", "polish"] and steps[2:] in ([], ["mend"], ["grow"], ["mend", "grow"])
     before = [e for e in r.events if e[1] == "best"][-1][3]  # CC's incumbent
     assert r.npde <= before  # never worse (with Alg. 1's finer floor, CC leaves it little here: 0.3903 both)
     assert r.evaluations == r.history[-1][0] and r.history[-1][1] == r.npde
     cc_spent = r.history[r.iterations - 1][0]  # Alg. 1's own evaluations, its last iteration's entry
     # the budget is shared (checked once per generation): the step spends at most as much again as Alg. 1 did,
-    # and the mend as much again
-    assert cc_spent < r.evaluations <= min(12000, (2 + mended) * cc_spent) + (1 + mended) * 13 * 8
+    # and the mend and the grow as much again each, the grow's candidates within the cap
+    assert cc_spent < r.evaluations <= min(12000, (2 + extra) * cc_spent) + (1 + extra) * 13 * 8
     from twin.placement.result import PlacedSensor, score_layout
     assert score_layout(problem.evaluator, r.sensors) == pytest.approx(r.npde)
     from twin.placement.apart import close_pairs

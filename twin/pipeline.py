@@ -153,8 +153,8 @@ def refined(evaluator, result: PlacementResult, o, *, apart=None, fleet=(), seed
     (`polish.polished_result`) within as many densities again as Alg. 1 spent (half at most on the swap), and as
     much again where robots of one kind can trade poses. Under (6) the polish also starts, with as much again
     each, from Alg. 1's lowest network where it is lower ("mend"; in the loop, since the map changed) and from
-    the layout plus its best candidate where a type has room (`swap.grown_layout`, "grow"): (6)'s shortfall in
-    its fitness leads both to (6). A result that met the target or is covered is returned as it is."""
+    the layout plus its best candidate where a type has room (`swap.grown_layout`, "grow"), both led to (6) by
+    the shortfall in its fitness. A result that met the target or is covered is returned as it is."""
     if not o.refine or not result.sensors or result.stop_reason == "target" or \
             result.npde <= covered_threshold(o.target_npde, evaluator.region.size):
         return result
@@ -162,8 +162,7 @@ def refined(evaluator, result: PlacementResult, o, *, apart=None, fleet=(), seed
         min(result.evaluations, o.max_evaluations - result.evaluations)  # one budget for Alg. 1 and the step
     if left <= 0:
         return result
-    factor = None if o.fixed_n else o.contribution_factor
-    start = result.evaluations
+    factor, start = (None if o.fixed_n else o.contribution_factor), result.evaluations
     result = replace(result, sensors=canonical_order(result.sensors, fleet))  # the step is a function of the layout
     if fleet and factor is not None:
         result = swapped_result(evaluator, result, fleet, seed=seed, apart=apart, contribution_factor=factor,
@@ -178,8 +177,9 @@ def refined(evaluator, result: PlacementResult, o, *, apart=None, fleet=(), seed
                                max_evaluations=left if cap is None else min(left, cap), **kw)
     if factor is not None and result.lowest and result.lowest[0] < out.npde - 1e-12:
         out = again(out, result.lowest[1], "mend")
-    grown, spent = grown_layout(evaluator, out.sensors, fleet, rng=np.random.default_rng([seed, 29]),
-                                apart=apart) if fleet and factor is not None else (None, 0)
+    per = 1000 if room(out) is None else min(1000, room(out) // max(1, len(fleet)))  # candidates within the cap
+    grown, spent = grown_layout(evaluator, out.sensors, fleet, rng=np.random.default_rng([seed, 29]), apart=apart,
+                                per_type=per) if fleet and factor is not None and per > 0 else (None, 0)
     return again(replace(out, evaluations=out.evaluations + spent), grown, "grow") if grown else out
 
 
