@@ -15,7 +15,7 @@ import numpy as np
 from .apart import apart_start
 from .stop import StopCriteria, covered_threshold
 from .cost import NPDEEvaluator, Sensor
-from .polish import violations
+from .polish import penalty, violations
 from .result import PlacedSensor, PlacementResult, score_layout
 from .species import JointParams, SensorType, unit_steps
 
@@ -29,9 +29,8 @@ def run_glob(evaluator: NPDEEvaluator, sensor_types: Sequence[SensorType], *, se
 
     Sensors start where CC's species would (`apart_start`); pycma keeps them in [0, 1]. `stop` counts patience
     and iterations in generations and `max_evaluations` in densities (`history` [[evaluations, best NPDE], ...]
-    from the start). A candidate with `polish.violations` (CC's `apart` hook, None for none) gets 1 + 0.1 x
-    their count without densities and is never the best; with no feasible candidate the result has no sensors
-    and NPDE inf. The target stops it by CC's rule (`stop.covered_threshold`, on `validation` too if given).
+    from the start). A candidate with `polish.violations` (CC's `apart` hook) gets `polish.penalty` without
+    densities and is never the best; with no feasible candidate the result has no sensors and NPDE inf. The target stops it by CC's rule (`stop.covered_threshold`, on `validation` too if given).
     """
     t0 = time.perf_counter()
     rng = np.random.default_rng(seed)
@@ -46,8 +45,7 @@ def run_glob(evaluator: NPDEEvaluator, sensor_types: Sequence[SensorType], *, se
     opts = {"bounds": [0.0, 1.0], "seed": int(rng.integers(1, 2**31 - 1)), "verbose": -9,
             "CMA_stds": np.concatenate([unit_steps(t, sigma0) for t in types]),
             "tolfun": 0, "tolx": 0, "tolfunhist": 0, "tolstagnation": 10**9}  # only `stop` ends a run
-    if popsize is not None:
-        opts["popsize"] = popsize
+    opts.update({} if popsize is None else {"popsize": popsize})
     es = cma.CMAEvolutionStrategy(x0, 1.0, opts)
 
     decode = joint.decode
@@ -59,7 +57,7 @@ def run_glob(evaluator: NPDEEvaluator, sensor_types: Sequence[SensorType], *, se
         params = decode(u)
         bad = violations(types, params, apart)
         if bad:
-            return 1.0 + 0.1 * bad, False  # the polish's penalty: worse than any layout, more so the more is wrong
+            return penalty(bad), False
         evaluations += n
         return evaluator.npde([Sensor(t.camera, t.X_WC(p)) for t, p in zip(types, params)]), True
 

@@ -35,6 +35,11 @@ class Polished:
     history: list[list[float]] = field(default_factory=list)
 
 
+def penalty(bad: int) -> float:
+    """The polish's and Glob's fitness for `bad` > 0 violations: above any layout's (at most 1 + T_c), rising."""
+    return 2.0 + 0.1 * bad
+
+
 def violations(types, params, apart=None) -> int:
     """How many sensors collide plus how many pairs stand too close: the polish's penalty counts them."""
     bad = sum(not t.feasible(q) for t, q in zip(types, params))
@@ -50,9 +55,8 @@ def polish_layout(evaluator: NPDEEvaluator, layout: list[PlacedSensor], *, apart
     `sigma0` (m, degrees; default CC's floor γ).
 
     Fitness: eq. (9) plus (6)'s shortfall (T_c = contribution_factor / n less the least contribution, eq. 11),
-    so CMA-ES turns towards (6); a candidate that collides or stands too close gets 2 + 0.1 x its `violations`,
-    worse than any layout (at most 1 + T_c). Only candidates that fit and meet (6) (None: no rule) are taken.
-    Yaw wraps; the rest stays in the box. A run stops when `patience` generations (twice as many at its start)
+    so CMA-ES turns towards (6); `penalty` where a candidate collides or stands too close. Only candidates that
+    fit and meet (6) (None: no rule) are taken. Yaw wraps; the rest stays in the box. A run stops when `patience` generations (twice as many at its start)
     gained less than `min_improvement`; CMA-ES then restarts from the best `restarts` times (one building
     start ends anywhere in 0.114-0.132), until `max_evaluations` densities are spent. A start that breaks (6)
     is no result: the best layout meeting it comes back (`npde` inf if none), and restarts go from the best
@@ -98,7 +102,7 @@ def polish_layout(evaluator: NPDEEvaluator, layout: list[PlacedSensor], *, apart
                 params = joint.decode(np.where(periodic, np.mod(u, 1.0), u))
                 bad = violations(types, params, apart)
                 if bad:
-                    fitness.append(2.0 + 0.1 * bad)
+                    fitness.append(penalty(bad))
                     continue
                 d = densities(params)
                 evaluations += len(d)
