@@ -329,7 +329,7 @@ def test_a_polished_result_goes_on_from_where_cc_stopped():
 
 
 def test_the_refinement_runs_by_default_within_as_many_densities_again_as_alg1_spent():
-    from twin.pipeline import refined
+    from twin.refinement import refined
     ev = NPDEEvaluator(patches_region(PATCHES))
     result = CooperativeCMA(ev, [sensor_type()], CCConfig(stop=StopCriteria(patience=10, max_evaluations=600)),
                             seed=0).run()
@@ -456,7 +456,7 @@ def test_the_swap_keeps_constraint_6_and_does_not_depend_on_the_layouts_order():
 
 
 def test_the_refinement_swaps_then_polishes_within_its_budget_and_only_when_the_scenario_asks():
-    from twin.pipeline import refined
+    from twin.refinement import refined
     patches = PATCHES + [(2.0, 2.0)]
     ev = NPDEEvaluator(patches_region(patches))
     t = sensor_type(max_count=4)
@@ -467,8 +467,10 @@ def test_the_refinement_swaps_then_polishes_within_its_budget_and_only_when_the_
         out = refined(ev, dataclasses.replace(result, evaluations=cap), o, fleet=[t])
         real = ev.density_evaluations - before
         assert out.evaluations - cap == real  # every density counted
-        assert real <= cap + 4 * 12  # checked once per generation: one more of pycma's 12 candidates of 4
-        assert [e[1] for e in out.events[-2:]] == ["swap", "polish"]
+        # the swap and the polish within as much again; the fleet is full after the swap (no grow), so the
+        # reseat follows: its 1000 candidates (and the 3 robots left) and as much again
+        assert real <= 2 * (cap + 4 * 12) + 1003  # checked once per generation: one more of pycma's 12 of 4
+        assert [e[1] for e in out.events[-3:]] == ["swap", "polish", "reseat"]
         swap_spent = out.history[len(result.history)][0] - cap  # the swap's entry comes first after CC's
         assert swap_spent <= cap // 2  # its candidates get at most half of the step's densities
         assert len(out.sensors) == 4 and out.npde < result.npde - 0.1  # random candidates: parts of the patches
@@ -478,6 +480,34 @@ def test_the_refinement_swaps_then_polishes_within_its_budget_and_only_when_the_
     fixed = refined(ev, dataclasses.replace(result, evaluations=4000), dataclasses.replace(o, fixed_n=True),
                     fleet=[t])  # a fixed n (no constraint 6) keeps its robots
     assert fixed.events[-1][1] == "polish" and len(fixed.sensors) == 2
+
+
+def test_the_reseat_polishes_the_layout_with_its_least_contributing_robot_at_the_best_candidate(monkeypatch):
+    """After the polish (and the grow), the reseat's start is `grown_layout` of the layout without the robot of
+    least contribution (eq. 11), from its own random stream; its polish is kept only if lower."""
+    import twin.refinement as refinement
+    from twin.placement.swap import grown_layout
+    full = patches_region(PATCHES + [(2.0, 2.0)])
+    keep = np.r_[0:375, 450:600]  # the patch at (0, 4) has half the samples: its robot contributes least
+    ev = NPDEEvaluator(Region(full.points_W[keep], full.normals_W[keep], full.required[keep], area=1.26))
+    t = sensor_type(max_count=3)
+    result = _result_with(ev, t, _over(t, PATCHES))  # the whole fleet; the patch at (2, 2) unseen
+    calls = []
+
+    def spy(evaluator, layout, fleet, *, rng, **kw):
+        calls.append((list(layout), rng.bit_generator.state))
+        return grown_layout(evaluator, layout, fleet, rng=rng, **kw)
+    monkeypatch.setattr(refinement, "grown_layout", spy)
+    o = OptimiserSpec(patience=10, gamma=list(STEP))
+    out = refinement.refined(ev, dataclasses.replace(result, evaluations=2000), o, fleet=[t])
+    (grow, _), (reseat, draw) = calls  # the grow finds no room (None); the reseat's start
+    assert len(grow) == 3 and len(reseat) == 2
+    before = next(e for e in out.events if e[1] == "polish")
+    weakest = min(grow, key=lambda s: s.contribution)
+    assert sum(s.contribution == weakest.contribution for s in grow) == 1  # one robot contributes least
+    assert all(s is not weakest for s in reseat) and all(any(s is g for g in grow) for s in reseat)
+    assert draw == np.random.default_rng([0, 31]).bit_generator.state  # another stream than the grow's (29)
+    assert out.events[-1][1] == "reseat" and out.npde <= before[3] and len(out.sensors) == 3
 
 
 # --- robots of one kind and two mounts trading poses (polish.exchanges) ---------------------------------------

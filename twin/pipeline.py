@@ -16,13 +16,12 @@ import shapely
 
 from .placement.camera import Camera
 from .placement.cc import CCConfig, CooperativeCMA
-from .placement.stop import StopCriteria, covered_threshold
+from .placement.stop import StopCriteria
 from .placement.cost import Combination, NPDEEvaluator, Region, contribution_threshold
 from .placement.dgc import DGCModel, area_per_pixel_cost, run_dgc
 from .placement.glob import run_glob
 from .placement.greedy import run_greedy
-from .placement.polish import polished_result
-from .placement.swap import canonical_order, grown_layout, swapped_result
+from .refinement import refined
 from .placement.polygon2d import CoverageLimit, polygon_region, sensor_lower_bound, single_camera_limit
 from .placement.result import PlacedSensor, PlacementResult, score_layout
 from .placement.species import DownwardCamera2D
@@ -144,43 +143,6 @@ def cc_config(scenario: Scenario) -> CCConfig:
                     fixed_n=o.fixed_n, stagnation_improvement=o.stagnation_improvement,
                     stagnation_window=o.stagnation_window, contribution_factor=o.contribution_factor,
                     species_init=o.species_init, rest=o.rest, stop=stop_criteria(scenario))
-
-
-def refined(evaluator, result: PlacementResult, o, *, apart=None, fleet=(), seed: int = 0) -> PlacementResult:
-    """Beyond the paper, the refinement step after Alg. 1 (`optimiser.refine`; BUILD_NOTES.md, "Refinement and
-    bounds"). Given `fleet` (a 3D fleet's types) and (6), the robots' poses are chosen again over candidates
-    (`swap.swapped_result`), then one CMA-ES polishes all the sensors at once from Alg. 1's floor γ
-    (`polish.polished_result`) within as many densities again as Alg. 1 spent (half at most on the swap), and as
-    much again where robots of one kind can trade poses. Under (6) the polish also starts, with as much again
-    each, from Alg. 1's lowest network where it is lower ("mend"; in the loop, since the map changed) and from
-    the layout plus its best candidate where a type has room (`swap.grown_layout`, "grow"), both led to (6) by
-    the shortfall in its fitness. A result that met the target or is covered is returned as it is."""
-    if not o.refine or not result.sensors or result.stop_reason == "target" or \
-            result.npde <= covered_threshold(o.target_npde, evaluator.region.size):
-        return result
-    left = result.evaluations if o.max_evaluations is None else \
-        min(result.evaluations, o.max_evaluations - result.evaluations)  # one budget for Alg. 1 and the step
-    if left <= 0:
-        return result
-    factor, start = (None if o.fixed_n else o.contribution_factor), result.evaluations
-    result = replace(result, sensors=canonical_order(result.sensors, fleet))  # the step is a function of the layout
-    if fleet and factor is not None:
-        result = swapped_result(evaluator, result, fleet, seed=seed, apart=apart, contribution_factor=factor,
-                                max_evaluations=left // 2)
-    kw = dict(apart=apart, sigma0=tuple(o.gamma), patience=o.patience, contribution_factor=factor, seed=seed)
-    room = lambda r: None if o.max_evaluations is None else o.max_evaluations - r.evaluations  # noqa: E731
-    out = polished_result(evaluator, result, max_evaluations=left - (result.evaluations - start),
-                          cap=room(result), **kw)  # the cap holds the trades too
-    def again(r: PlacementResult, layout: list, step: str) -> PlacementResult:  # another start, as much again
-        cap = room(r)
-        return polished_result(evaluator, r, start=canonical_order(layout, fleet), step=step, cap=cap,
-                               max_evaluations=left if cap is None else min(left, cap), **kw)
-    if factor is not None and result.lowest and result.lowest[0] < out.npde - 1e-12:
-        out = again(out, result.lowest[1], "mend")
-    per = 1000 if room(out) is None else min(1000, room(out) // max(1, len(fleet)))  # candidates within the cap
-    grown, spent = grown_layout(evaluator, out.sensors, fleet, rng=np.random.default_rng([seed, 29]), apart=apart,
-                                per_type=per) if fleet and factor is not None and per > 0 else (None, 0)
-    return again(replace(out, evaluations=out.evaluations + spent), grown, "grow") if grown else out
 
 
 def run_algorithm(problem: Problem2D, *, algorithm: str, seed: int, n: int | None = None,

@@ -13,7 +13,8 @@ import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 
 from .pipeline import (IN_SAMPLE, OUT_OF_SAMPLE, OUT_OF_SAMPLE_FACTOR, VALIDATION, OutOfSample, cc_config, combination_of,
-                       npde_on, refined, stop_criteria)
+                       npde_on, stop_criteria)
+from .refinement import refined
 from .placement.camera import Camera, as_matrix
 from .placement.cc import CooperativeCMA
 from .placement.cost import NPDEEvaluator, Region, merged_regions

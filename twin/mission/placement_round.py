@@ -17,7 +17,8 @@ from scipy.optimize import linear_sum_assignment
 
 from ..motion.deconflict import robot_distance
 from ..perception.octomap_map import OccupancyMap
-from ..pipeline import VALIDATION, cc_config, combination_of, refined
+from ..pipeline import VALIDATION, cc_config, combination_of
+from ..refinement import refined
 from ..pipeline3d import Problem3D
 from ..placement.camera import pixel_density
 from ..placement.cc import CooperativeCMA
@@ -209,7 +210,7 @@ class PlacementRound:
         return [(sp, PlacedSensor(sp.type, sp.representative.copy())) for sp in self.cc.population]
 
     def refined(self, evaluator) -> list[PlacedSensor]:
-        """CC's incumbent after the refinement step (`pipeline.refined`: the swap and the joint polish, on the
+        """CC's incumbent after the refinement step (`refinement.refined`: the swap and the joint polish, on the
         map), so that the closed loop and a known map run one pipeline."""
         o = self.problem.scenario.optimiser
         result = self.cc.result()
