@@ -1,6 +1,7 @@
 """Alg. 1 on problems whose answer is known."""
 import dataclasses
 import json
+import math
 
 import numpy as np
 import pytest
@@ -328,7 +329,7 @@ def test_a_polished_result_goes_on_from_where_cc_stopped():
     assert polished_result(ev, empty, patience=10) is empty  # no incumbent, nothing to polish
 
 
-def test_the_refinement_runs_by_default_within_as_many_densities_again_as_alg1_spent():
+def test_the_refinement_runs_by_default_within_twice_as_many_densities_again_as_alg1_spent():
     from twin.refinement import refined
     ev = NPDEEvaluator(patches_region(PATCHES))
     result = CooperativeCMA(ev, [sensor_type()], CCConfig(stop=StopCriteria(patience=10, max_evaluations=600)),
@@ -339,8 +340,9 @@ def test_the_refinement_runs_by_default_within_as_many_densities_again_as_alg1_s
     spent = dataclasses.replace(o, max_evaluations=result.evaluations)
     assert refined(ev, result, spent) is result  # CC used the whole budget
     out = refined(ev, result, o)
-    # at most as many densities again as Alg. 1 spent; checked between generations (11 candidates of 3 sensors)
-    assert result.evaluations < out.evaluations <= 2 * result.evaluations + 11 * 3
+    # the polish alone (no fleet, as in 2D): at most twice as many densities again as Alg. 1 spent; checked
+    # between generations (11 candidates of 3 sensors)
+    assert result.evaluations < out.evaluations <= 3 * result.evaluations + 11 * 3
     assert out.npde <= result.npde and out.events[-1][1] == "polish"
     capped = refined(ev, result, dataclasses.replace(o, max_evaluations=result.evaluations + 300))
     assert result.evaluations + 300 <= capped.evaluations <= result.evaluations + 300 + 11 * 3
@@ -467,10 +469,9 @@ def test_the_refinement_swaps_then_polishes_within_its_budget_and_only_when_the_
         out = refined(ev, dataclasses.replace(result, evaluations=cap), o, fleet=[t])
         real = ev.density_evaluations - before
         assert out.evaluations - cap == real  # every density counted
-        # the swap and the polish within as much again; the fleet is full after the swap (no grow), so the
-        # reseat follows: its 1000 candidates (and the 3 robots left) and as much again
-        assert real <= 2 * (cap + 4 * 12) + 1003  # checked once per generation: one more of pycma's 12 of 4
-        assert [e[1] for e in out.events[-3:]] == ["swap", "polish", "reseat"]
+        # the swap and the polish within twice as much again; the fleet is full after the swap (no grow)
+        assert real <= 2 * cap + 4 * 12  # checked once per generation: one more of pycma's 12 of 4
+        assert [e[1] for e in out.events[-2:]] == ["swap", "polish"]
         swap_spent = out.history[len(result.history)][0] - cap  # the swap's entry comes first after CC's
         assert swap_spent <= cap // 2  # its candidates get at most half of the step's densities
         assert len(out.sensors) == 4 and out.npde < result.npde - 0.1  # random candidates: parts of the patches
@@ -482,32 +483,28 @@ def test_the_refinement_swaps_then_polishes_within_its_budget_and_only_when_the_
     assert fixed.events[-1][1] == "polish" and len(fixed.sensors) == 2
 
 
-def test_the_reseat_polishes_the_layout_with_its_least_contributing_robot_at_the_best_candidate(monkeypatch):
-    """After the polish (and the grow), the reseat's start is `grown_layout` of the layout without the robot of
-    least contribution (eq. 11), from its own random stream; its polish is kept only if lower."""
+def test_the_polish_gets_twice_alg1s_densities_less_the_swaps_within_the_cap(monkeypatch):
+    """The polish's budget (refinement.refined): twice what Alg. 1 spent, less what the swap spent; with
+    `max_evaluations`, what is left of it, and the whole run stays within it."""
     import twin.refinement as refinement
-    from twin.placement.swap import grown_layout
-    full = patches_region(PATCHES + [(2.0, 2.0)])
-    keep = np.r_[0:375, 450:600]  # the patch at (0, 4) has half the samples: its robot contributes least
-    ev = NPDEEvaluator(Region(full.points_W[keep], full.normals_W[keep], full.required[keep], area=1.26))
-    t = sensor_type(max_count=3)
-    result = _result_with(ev, t, _over(t, PATCHES))  # the whole fleet; the patch at (2, 2) unseen
-    calls = []
+    ev = NPDEEvaluator(patches_region(PATCHES + [(2.0, 2.0)]))
+    t = sensor_type(max_count=4)
+    result = _result_with(ev, t, _over(t, PATCHES[:2]))
+    calls, polished = [], refinement.polished_result
 
-    def spy(evaluator, layout, fleet, *, rng, **kw):
-        calls.append((list(layout), rng.bit_generator.state))
-        return grown_layout(evaluator, layout, fleet, rng=rng, **kw)
-    monkeypatch.setattr(refinement, "grown_layout", spy)
+    def spy(evaluator, r, **kw):
+        calls.append((r.evaluations, kw["max_evaluations"], kw["cap"]))
+        return polished(evaluator, r, **kw)
+    monkeypatch.setattr(refinement, "polished_result", spy)
     o = OptimiserSpec(patience=10, gamma=list(STEP))
-    out = refinement.refined(ev, dataclasses.replace(result, evaluations=2000), o, fleet=[t])
-    (grow, _), (reseat, draw) = calls  # the grow finds no room (None); the reseat's start
-    assert len(grow) == 3 and len(reseat) == 2
-    before = next(e for e in out.events if e[1] == "polish")
-    weakest = min(grow, key=lambda s: s.contribution)
-    assert sum(s.contribution == weakest.contribution for s in grow) == 1  # one robot contributes least
-    assert all(s is not weakest for s in reseat) and all(any(s is g for g in grow) for s in reseat)
-    assert draw == np.random.default_rng([0, 31]).bit_generator.state  # another stream than the grow's (29)
-    assert out.events[-1][1] == "reseat" and out.npde <= before[3] and len(out.sensors) == 3
+    for budget, left in ((None, 2000), (3000, 1000)):
+        calls.clear()
+        out = refinement.refined(ev, dataclasses.replace(result, evaluations=2000),
+                                 dataclasses.replace(o, max_evaluations=budget), fleet=[t])
+        (swapped, given, cap), = calls  # the polish alone: the fleet is full after the swap, no mend
+        assert swapped > 2000 and given == min(2 * left - (swapped - 2000), cap or math.inf)
+        assert cap == (None if budget is None else budget - swapped)
+        assert budget is None or out.evaluations <= budget + 4 * 12  # checked once per generation
 
 
 # --- robots of one kind and two mounts trading poses (polish.exchanges) ---------------------------------------

@@ -368,18 +368,16 @@ def test_the_building_polish_improves_cc_and_keeps_robots_free_and_apart():
         "patience: 15}}"))
     problem = build_problem3d(scenario, seed=0)
     r = run_placement3d(problem, algorithm="cc", seed=0)
-    steps = [e[1] for e in r.events if e[1] in ("swap", "polish", "mend", "grow", "reseat")]
-    extra = len(steps) - 2  # the mend (Alg. 1's lowest network broke (6)), the grow (a type has room), the reseat
-    starts = [[], ["mend"], ["grow"], ["mend", "grow"]]
-    assert steps[:2] == ["swap", "polish"] and steps[2:] in starts + [s + ["reseat"] for s in starts]
-    assert "reseat" in steps or 12000 - r.evaluations < len(problem.types)  # else the cap left no candidate
+    steps = [e[1] for e in r.events if e[1] in ("swap", "polish", "mend", "grow")]
+    extra = len(steps) - 2  # the mend (Alg. 1's lowest network broke (6)), the grow (a type has room)
+    assert steps[:2] == ["swap", "polish"] and steps[2:] in [[], ["mend"], ["grow"], ["mend", "grow"]]
     before = [e for e in r.events if e[1] == "best"][-1][3]  # CC's incumbent
     assert r.npde <= before  # never worse (with Alg. 1's finer floor, CC leaves it little here: 0.3903 both)
     assert r.evaluations == r.history[-1][0] and r.history[-1][1] == r.npde
     cc_spent = r.history[r.iterations - 1][0]  # Alg. 1's own evaluations, its last iteration's entry
-    # the budget is shared (checked once per generation): the step spends at most as much again as Alg. 1 did,
-    # and the mend, the grow and the reseat as much again each, their candidates within the cap
-    assert cc_spent < r.evaluations <= min(12000, (2 + extra) * cc_spent) + (1 + extra) * 13 * 8
+    # the budget is shared (checked once per generation): the swap and the polish spend at most twice as much
+    # again as Alg. 1 did, and the mend and the grow as much again each, the grow's candidates within the cap
+    assert cc_spent < r.evaluations <= min(12000, (3 + extra) * cc_spent) + (1 + extra) * 13 * 8
     from twin.placement.result import PlacedSensor, score_layout
     assert score_layout(problem.evaluator, r.sensors) == pytest.approx(r.npde)
     from twin.placement.apart import close_pairs
@@ -436,11 +434,11 @@ def test_the_lowest_network_that_broke_constraint_6_is_polished_until_it_meets_i
     assert all(s.contribution >= t_c for s in r.sensors)
 
 
-def test_a_robot_of_a_full_fleet_is_reseated_where_the_polish_stays_in_its_basin():
-    # The car-door room, seed 1: Alg. 1 ends with the whole fleet (four ground robots), the swap keeps it and the
-    # polish stops at 0.0225 in sample (its restarts gained less than 1e-4 a patience). No type has room, so
-    # there is no grow; the robot contributing least goes to the best candidate pose given the other three, and
-    # the polish from there ends in another basin: at least a tenth lower.
+def test_the_polish_with_twice_alg1s_densities_leaves_the_basin_of_a_full_fleet():
+    # The car-door room, seed 1: Alg. 1 ends with the whole fleet (four ground robots) and the swap keeps it at
+    # 0.0375. No type has room, so there is no grow; the polish alone must bring it under 0.02, the floor of
+    # the suite's failure rule (with Alg. 1's budget alone it stopped at 0.0225; BUILD_NOTES.md, "The polish's
+    # budget"), keeping every robot free, apart and over T_c.
     from twin.placement.apart import close_pairs
     from twin.pipeline3d import KeepApart
     from twin.placement.cost import contribution_threshold
@@ -448,10 +446,10 @@ def test_a_robot_of_a_full_fleet_is_reseated_where_the_polish_stays_in_its_basin
     scenario = load_scenario(ROOT / "scenarios/car_door_room.yaml")
     problem = build_problem3d(scenario, seed=1)
     r = run_placement3d(problem, algorithm="cc", seed=1)
-    steps = [e for e in r.events if e[1] in ("polish", "mend", "grow", "reseat")]
-    assert [e[1] for e in steps] == ["polish", "reseat"]
+    steps = [e for e in r.events if e[1] in ("swap", "polish", "mend", "grow")]
+    assert [e[1] for e in steps] == ["swap", "polish"]
     assert len(r.sensors) == steps[0][2] == sum(t.max_count for t in problem.types) == 4  # no room
-    assert r.npde == steps[1][3] < 0.9 * steps[0][3]
+    assert r.npde == steps[1][3] <= min(0.02, 0.5 * steps[0][3])
     assert score_layout(problem.evaluator, r.sensors) == pytest.approx(r.npde)
     t_c = contribution_threshold(scenario.optimiser.contribution_factor, len(r.sensors))
     assert all(s.contribution >= t_c for s in r.sensors)
@@ -473,7 +471,7 @@ def test_a_layout_one_robot_short_of_the_fleet_grows_by_its_best_candidate_until
     before, grown = r.events[k - 1], r.events[k]
     assert before[1] == "mend" and grown[1] == "grow"
     assert grown[2] == before[2] + 1 == len(r.sensors) == sum(t.max_count for t in problem.types)
-    assert r.npde <= grown[3] < before[3]  # the reseat after it keeps the count and may lower it
+    assert r.npde == grown[3] < before[3]
     assert score_layout(problem.evaluator, r.sensors) == pytest.approx(r.npde)
     t_c = contribution_threshold(scenario.optimiser.contribution_factor, len(r.sensors))
     assert all(s.contribution >= t_c for s in r.sensors)

@@ -4,9 +4,9 @@ Alg. 1 ends in a layout that its species cannot improve one at a time. The step 
 candidates (`swap.swapped_result`), polishes every sensor at once (`polish.polished_result`), and polishes again
 from other starts, each led to (6) by the shortfall in the polish's fitness and kept only if lower:
 - "mend": Alg. 1's lowest network, which broke (6);
-- "grow": the layout plus the candidate that lowers eq. (9) most, where a type has a robot to spare;
-- "reseat": the layout with its least-contributing robot (eq. 11) moved to the best candidate pose given the
-  others, since from one Alg. 1 layout the polish stays in the basin it starts in.
+- "grow": the layout plus the candidate that lowers eq. (9) most, where a type has a robot to spare.
+The polish gets twice the densities Alg. 1 spent: given as much, it leaves the basin a layout starts in as often
+as a start from another layout did (BUILD_NOTES.md, "The polish's budget").
 The same step runs on a known map, in the closed loop and in 2D (which has no fleet: the polish alone).
 """
 from __future__ import annotations
@@ -23,8 +23,9 @@ from .placement.swap import canonical_order, grown_layout, swapped_result
 
 def refined(evaluator, result: PlacementResult, o, *, apart=None, fleet=(), seed: int = 0) -> PlacementResult:
     """`result` (Alg. 1's) refined: given `fleet` (a 3D fleet's types) and (6), the swap (half at most of as
-    many densities again as Alg. 1 spent), then the polish from Alg. 1's floor γ within the rest (and as much
-    again where robots of one kind can trade poses), then the mend, the grow and the reseat, as much again each.
+    many densities again as Alg. 1 spent), then the polish from Alg. 1's floor γ within twice that less the
+    swap's (and as much again where robots of one kind can trade poses), then the mend and the grow, as much
+    again each.
     A result that met the target or is covered is returned as it is; `o.max_evaluations` caps the whole."""
     if not o.refine or not result.sensors or result.stop_reason == "target" or \
             result.npde <= covered_threshold(o.target_npde, evaluator.region.size):
@@ -40,25 +41,20 @@ def refined(evaluator, result: PlacementResult, o, *, apart=None, fleet=(), seed
                                 max_evaluations=left // 2)
     kw = dict(apart=apart, sigma0=tuple(o.gamma), patience=o.patience, contribution_factor=factor, seed=seed)
     room = lambda r: None if o.max_evaluations is None else o.max_evaluations - r.evaluations  # noqa: E731
-    out = polished_result(evaluator, result, max_evaluations=left - (result.evaluations - start),
-                          cap=room(result), **kw)  # the cap holds the trades too
+    budget, cap = 2 * left - (result.evaluations - start), room(result)
+    out = polished_result(evaluator, result, max_evaluations=budget if cap is None else min(budget, cap), cap=cap,
+                          **kw)  # the cap holds the trades too
 
     def again(r: PlacementResult, layout: list, step: str) -> PlacementResult:  # another start, as much again
         cap = room(r)
         return polished_result(evaluator, r, start=canonical_order(layout, fleet), step=step, cap=cap,
                                max_evaluations=left if cap is None else min(left, cap), **kw)
 
-    def seated(r: PlacementResult, layout: list, step: str, stream: int) -> PlacementResult:
-        per = 1000 if room(r) is None else min(1000, room(r) // max(1, len(fleet)))  # candidates within the cap
-        grown, spent = grown_layout(evaluator, layout, fleet, rng=np.random.default_rng([seed, stream]),
-                                    apart=apart, per_type=per) if per > 0 else (None, 0)
-        return again(replace(r, evaluations=r.evaluations + spent), grown, step) if grown else r
-
     if factor is not None and result.lowest and result.lowest[0] < out.npde - 1e-12:
         out = again(out, result.lowest[1], "mend")
     if not fleet or factor is None:
         return out
-    out = seated(out, out.sensors, "grow", 29)
-    weakest = int(np.argmin([s.contribution for s in out.sensors]))
-    return seated(out, out.sensors[:weakest] + out.sensors[weakest + 1:], "reseat", 31) if len(out.sensors) > 1 \
-        else out
+    per = 1000 if room(out) is None else min(1000, room(out) // max(1, len(fleet)))  # candidates within the cap
+    grown, spent = grown_layout(evaluator, out.sensors, fleet, rng=np.random.default_rng([seed, 29]), apart=apart,
+                                per_type=per) if per > 0 else (None, 0)
+    return again(replace(out, evaluations=out.evaluations + spent), grown, "grow") if grown else out
