@@ -5,8 +5,8 @@ candidates (`swap.swapped_result`), polishes every sensor at once (`polish.polis
 from other starts, each led to (6) by the shortfall in the polish's fitness and kept only if lower:
 - "mend": Alg. 1's lowest network, which broke (6);
 - "grow": the layout plus the candidate that lowers eq. (9) most, where a type has a robot to spare.
-The polish gets twice the densities Alg. 1 spent: given as much, it leaves the basin a layout starts in as often
-as a start from another layout did (BUILD_NOTES.md, "The polish's budget").
+The polish gets twice the densities Alg. 1 spent: a further start given those densities did no better over the
+suite (BUILD_NOTES.md, "The polish's budget").
 The same step runs on a known map, in the closed loop and in 2D (which has no fleet: the polish alone).
 """
 from __future__ import annotations
