@@ -11,16 +11,24 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
+import sys
 from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from twin.suite import SuiteJob  # noqa: E402
 
 
 def suite_rows(folder: Path) -> dict:
     suite = json.loads((folder / "suite.json").read_text())
-    return {s["scene"]: dict(s, algorithm=suite["algorithm"]) for s in suite["scenes"]}
+    return {s["scene"]: dict(s, algorithm=suite["algorithm"], overrides=suite["overrides"]) for s in suite["scenes"]}
 
 
 def run_of(folder: Path, row: dict, seed: int) -> dict:
-    return json.loads((folder / "runs" / f"{row['scene']}_{row['algorithm']}_s{seed}.json").read_text())
+    """The record the suite wrote for this scene and seed (named by `SuiteJob.key`, overrides' digest and all)."""
+    job = SuiteJob("", row["algorithm"], seed, row["overrides"], scene=row["scene"])
+    return json.loads((folder / "runs" / f"{job.key}.json").read_text())
 
 
 def main() -> int:

@@ -502,7 +502,7 @@ def test_the_polish_gets_twice_alg1s_densities_less_the_swaps_within_the_cap(mon
         out = refinement.refined(ev, dataclasses.replace(result, evaluations=2000),
                                  dataclasses.replace(o, max_evaluations=budget), fleet=[t])
         (swapped, given, cap), = calls  # the polish alone: the fleet is full after the swap, no mend
-        assert swapped > 2000 and given == min(2 * left - (swapped - 2000), cap or math.inf)
+        assert swapped > 2000 and given == min(2 * left - (swapped - 2000), math.inf if cap is None else cap)
         assert cap == (None if budget is None else budget - swapped)
         assert budget is None or out.evaluations <= budget + 4 * 12  # checked once per generation
 

@@ -5,8 +5,8 @@ candidates (`swap.swapped_result`), polishes every sensor at once (`polish.polis
 from other starts, each led to (6) by the shortfall in the polish's fitness and kept only if lower:
 - "mend": Alg. 1's lowest network, which broke (6);
 - "grow": the layout plus the candidate that lowers eq. (9) most, where a type has a robot to spare.
-The polish gets twice the densities Alg. 1 spent: a further start given those densities did no better over the
-suite (BUILD_NOTES.md, "The polish's budget").
+The polish gets twice the densities Alg. 1 spent: a further start given those densities did no better on the
+suite's scenes that reach the step (BUILD_NOTES.md, "The polish's budget").
 The same step runs on a known map, in the closed loop and in 2D (which has no fleet: the polish alone).
 """
 from __future__ import annotations
@@ -41,15 +41,16 @@ def refined(evaluator, result: PlacementResult, o, *, apart=None, fleet=(), seed
                                 max_evaluations=left // 2)
     kw = dict(apart=apart, sigma0=tuple(o.gamma), patience=o.patience, contribution_factor=factor, seed=seed)
     room = lambda r: None if o.max_evaluations is None else o.max_evaluations - r.evaluations  # noqa: E731
-    budget, cap = 2 * left - (result.evaluations - start), room(result)
-    out = polished_result(evaluator, result, max_evaluations=budget if cap is None else min(budget, cap), cap=cap,
-                          **kw)  # the cap holds the trades too
+
+    def polish(r: PlacementResult, budget: int, **start) -> PlacementResult:  # within the cap, its trades too
+        cap = room(r)
+        return polished_result(evaluator, r, max_evaluations=budget if cap is None else min(budget, cap), cap=cap,
+                               **start, **kw)
 
     def again(r: PlacementResult, layout: list, step: str) -> PlacementResult:  # another start, as much again
-        cap = room(r)
-        return polished_result(evaluator, r, start=canonical_order(layout, fleet), step=step, cap=cap,
-                               max_evaluations=left if cap is None else min(left, cap), **kw)
+        return polish(r, left, start=canonical_order(layout, fleet), step=step)
 
+    out = polish(result, 2 * left - (result.evaluations - start))
     if factor is not None and result.lowest and result.lowest[0] < out.npde - 1e-12:
         out = again(out, result.lowest[1], "mend")
     if not fleet or factor is None:

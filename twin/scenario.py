@@ -76,8 +76,8 @@ class OptimiserSpec:
     contribution_factor: float = 0.25  # T_c = factor / n
     species_init: str = "random"  # new species: "random" (paper) or "aimed" at the worst-covered samples
     rest: bool = True  # beyond the paper: converged species wait until a change touches what they see (cc.CCConfig)
-    # beyond the paper: after Alg. 1, its incumbent refined (`refinement.refined`: on a 3D fleet the swap, then the
-    # joint polish and its other starts), within as many densities again as Alg. 1 spent; skipped when CC stopped at the target
+    # beyond the paper: after Alg. 1, its incumbent refined (`refinement.refined`: on a 3D fleet the swap, the joint
+    # polish and its other starts), within a few times Alg. 1's densities; skipped when CC stopped at the target
     refine: bool = True
     patience: int = 50  # stop when the best has not improved over this many iterations
     max_evaluations: int | None = None  # stop after this many candidate evaluations
