@@ -21,7 +21,7 @@ from .placement.cost import Combination, NPDEEvaluator, Region, contribution_thr
 from .placement.dgc import DGCModel, area_per_pixel_cost, run_dgc
 from .placement.glob import run_glob
 from .placement.greedy import run_greedy
-from .refinement import refined
+from .refinement import best_of_starts, refined
 from .placement.polygon2d import CoverageLimit, polygon_region, sensor_lower_bound, single_camera_limit
 from .placement.result import PlacedSensor, PlacementResult, score_layout
 from .placement.species import DownwardCamera2D
@@ -132,17 +132,19 @@ def build_problem(scenario: Scenario, *, seed: int) -> Problem2D:
                      DGCModel.for_camera(camera), seed)
 
 
-def stop_criteria(scenario: Scenario) -> StopCriteria:
-    o = scenario.optimiser
+def stop_criteria(scenario: Scenario, o=None) -> StopCriteria:
+    """The stop rules of `o` (default: the scenario's optimiser)."""
+    o = o or scenario.optimiser
     return StopCriteria(patience=o.patience, max_evaluations=o.max_evaluations, target_npde=o.target_npde)
 
 
-def cc_config(scenario: Scenario) -> CCConfig:
-    o = scenario.optimiser
+def cc_config(scenario: Scenario, o=None) -> CCConfig:
+    """CC's configuration from `o` (default: the scenario's optimiser)."""
+    o = o or scenario.optimiser
     return CCConfig(sigma0=tuple(o.sigma0), gamma=tuple(o.gamma), floor=o.floor, lambda_=o.offspring, n_initial=o.n,
                     fixed_n=o.fixed_n, stagnation_improvement=o.stagnation_improvement,
                     stagnation_window=o.stagnation_window, contribution_factor=o.contribution_factor,
-                    species_init=o.species_init, rest=o.rest, stop=stop_criteria(scenario))
+                    species_init=o.species_init, rest=o.rest, stop=stop_criteria(scenario, o))
 
 
 def run_algorithm(problem: Problem2D, *, algorithm: str, seed: int, n: int | None = None,
@@ -154,10 +156,12 @@ def run_algorithm(problem: Problem2D, *, algorithm: str, seed: int, n: int | Non
     validation = None if s.optimiser.target_npde is None or algorithm not in ("cc", "glob") else \
         resampled_evaluator(s, seed=problem.seed, stream=VALIDATION)  # the target's rule, CC's and Glob's
     if algorithm == "cc":
-        cfg = replace(cc_config(s), n_initial=n)
-        result = CooperativeCMA(problem.evaluator, [problem.sensor_type], cfg, seed=seed, on_iteration=on_iteration,
-                                validation=validation).run()
-        return refined(problem.evaluator, result, s.optimiser, seed=seed)
+        def start(seed_k: int, o) -> PlacementResult:  # Alg. 1 and the refinement step
+            cfg = replace(cc_config(s, o), n_initial=n)
+            result = CooperativeCMA(problem.evaluator, [problem.sensor_type], cfg, seed=seed_k,
+                                    on_iteration=on_iteration, validation=validation).run()
+            return refined(problem.evaluator, result, o, seed=seed_k)
+        return best_of_starts(start, s.optimiser, problem.evaluator, seed=seed, validation=validation)
     if algorithm == "glob":
         return run_glob(problem.evaluator, [problem.sensor_type] * n, seed=seed, sigma0=s.optimiser.sigma0,
                         stop=stop, validation=validation)

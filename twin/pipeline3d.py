@@ -14,7 +14,7 @@ from pydrake.math import RigidTransform, RotationMatrix
 
 from .pipeline import (IN_SAMPLE, OUT_OF_SAMPLE, OUT_OF_SAMPLE_FACTOR, VALIDATION, OutOfSample, cc_config, combination_of,
                        npde_on, stop_criteria)
-from .refinement import refined
+from .refinement import best_of_starts, refined
 from .placement.camera import Camera, as_matrix
 from .placement.cc import CooperativeCMA
 from .placement.cost import NPDEEvaluator, Region, merged_regions
@@ -276,11 +276,13 @@ class KeepApart:
 def run_placement3d(problem: Problem3D, *, algorithm: str, seed: int, on_iteration=None) -> PlacementResult:
     s = problem.scenario
     if algorithm == "cc":
-        o = s.optimiser
-        apart = KeepApart(s)
-        result = CooperativeCMA(problem.evaluator, problem.types, cc_config(s), seed=seed, on_iteration=on_iteration,
-                                apart=apart, validation=validation_evaluator3d(problem)).run()
-        return refined(problem.evaluator, result, o, apart=apart, fleet=problem.types, seed=seed)
+        apart, validation = KeepApart(s), validation_evaluator3d(problem)
+
+        def start(seed_k: int, o) -> PlacementResult:  # Alg. 1 and the refinement step
+            result = CooperativeCMA(problem.evaluator, problem.types, cc_config(s, o),
+                                    seed=seed_k, on_iteration=on_iteration, apart=apart, validation=validation).run()
+            return refined(problem.evaluator, result, o, apart=apart, fleet=problem.types, seed=seed_k)
+        return best_of_starts(start, s.optimiser, problem.evaluator, seed=seed, validation=validation)
     if algorithm == "glob":  # the whole fleet at once, fixed n; collision-free and apart, as CC's robots
         fleet = [t for t in problem.types for _ in range(t.max_count)]
         return run_glob(problem.evaluator, fleet, seed=seed, sigma0=s.optimiser.sigma0, stop=stop_criteria(s),

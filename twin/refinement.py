@@ -8,10 +8,13 @@ from other starts, each led to (6) by the shortfall in the polish's fitness and 
 The polish gets twice the densities Alg. 1 spent: a further start given those densities did no better on the
 suite's scenes that reach the step (BUILD_NOTES.md, "The polish's budget").
 The same step runs on a known map, in the closed loop and in 2D (which has no fleet: the polish alone).
+Eq. (9) is multimodal and one run of Alg. 1 ends in one basin: `best_of_starts` runs Alg. 1 and the step again
+from further seeds while the target is missed (BUILD_NOTES.md, "Restarts").
 """
 from __future__ import annotations
 
 from dataclasses import replace
+from typing import Callable
 
 import numpy as np
 
@@ -59,3 +62,36 @@ def refined(evaluator, result: PlacementResult, o, *, apart=None, fleet=(), seed
     grown, spent = grown_layout(evaluator, out.sensors, fleet, rng=np.random.default_rng([seed, 29]), apart=apart,
                                 per_type=per) if per > 0 else (None, 0)
     return again(replace(out, evaluations=out.evaluations + spent), grown, "grow") if grown else out
+
+
+def start_seed(seed: int, k: int) -> int:
+    """The seed of start k > 0 of a run seeded `seed`: its own stream, so that no two runs of a sweep share one."""
+    return int(np.random.default_rng([seed, 31, k]).integers(2 ** 31))
+
+
+def best_of_starts(start: Callable, o, evaluator, *, seed: int, validation=None) -> PlacementResult:
+    """`start(seed, o)` (Alg. 1 and `refined`) from `seed`, then, while the kept layout misses the target, from
+    `o.restarts` further seeds (`start_seed`) within what is left of `o.max_evaluations`. Kept: the lowest in the
+    order of layouts on `validation`'s samples (the optimiser's own without them): NPDE clipped at the target's
+    threshold, then fewer sensors. The result counts every start's evaluations and time."""
+    tol = covered_threshold(o.target_npde, (evaluator if validation is None else validation).region.size)
+
+    def key(r: PlacementResult) -> tuple:
+        f = r.npde if validation is None or not r.sensors else validation.npde([s.as_sensor() for s in r.sensors])
+        return (max(f, tol), len(r.sensors), f)
+
+    best = start(seed, o)
+    spent, wall, history, best_key, kept = best.evaluations, best.wall_time_s, list(best.history), key(best), 0
+    for k in range(1, o.restarts + 1):
+        left = None if o.max_evaluations is None else o.max_evaluations - spent
+        if best.stop_reason == "target" or best_key[0] <= tol or (left is not None and left <= 0):
+            break
+        r = start(start_seed(seed, k), replace(o, max_evaluations=left))
+        history += [[e + spent, min(f, best.npde)] for e, f in r.history]
+        spent, wall = spent + r.evaluations, wall + r.wall_time_s
+        if key(r) < best_key:
+            best, best_key, kept = r, key(r), k
+    if spent == best.evaluations:  # one start
+        return best
+    return replace(best, evaluations=spent, wall_time_s=wall, history=history + [[spent, best.npde]], seed=seed,
+                   events=list(best.events) + [(kept, "start", len(best.sensors), best.npde)])

@@ -79,6 +79,9 @@ class OptimiserSpec:
     # beyond the paper: after Alg. 1, its incumbent refined (`refinement.refined`: on a 3D fleet the swap, the joint
     # polish and its other starts), within a few times Alg. 1's densities; skipped when CC stopped at the target
     refine: bool = True
+    # beyond the paper: while the target is missed, Alg. 1 and the refinement again from this many further seeds;
+    # the lowest on the validation samples is kept (`refinement.best_of_starts`; BUILD_NOTES.md, "Restarts")
+    restarts: int = 2
     patience: int = 50  # stop when the best has not improved over this many iterations
     max_evaluations: int | None = None  # stop after this many candidate evaluations
     target_npde: float | None = None  # the NPDE asked for: layouts below it count as covered (fewer sensors win

@@ -77,6 +77,7 @@ def optimiser_checks(o: OptimiserSpec, need) -> None:
     need(0 <= o.contribution_factor <= 1, "optimiser.contribution_factor",
          f"must lie in [0, 1] (T_c = factor / n), got {o.contribution_factor}")
     need(o.patience >= 1, "optimiser.patience", "must be >= 1")
+    need(o.restarts >= 0, "optimiser.restarts", f"must be >= 0, got {o.restarts}")
     need(o.combination in ("max", "pnorm"), "optimiser.combination", f"must be 'max' or 'pnorm', got {o.combination!r}")
     need(o.p >= 1, "optimiser.p", "must be >= 1")
     need(o.target_npde is None or 0 <= o.target_npde < 1, "optimiser.target_npde",

@@ -18,7 +18,7 @@ from scipy.optimize import linear_sum_assignment
 from ..motion.deconflict import robot_distance
 from ..perception.octomap_map import OccupancyMap
 from ..pipeline import VALIDATION, cc_config, combination_of
-from ..refinement import refined
+from ..refinement import best_of_starts, refined
 from ..pipeline3d import Problem3D
 from ..placement.camera import pixel_density
 from ..placement.cc import CooperativeCMA
@@ -26,7 +26,7 @@ from ..placement.stop import StopCriteria
 from ..placement.cost import (NPDEEvaluator, Region, contribution_threshold, merged_regions,
                               uniform_required_density)
 from ..placement.region3d import RegionError, in_box, sample_seen_surface, sample_surfaces_in_box
-from ..placement.result import PlacedSensor, score_layout
+from ..placement.result import PlacedSensor, PlacementResult, score_layout
 from ..placement.species import RobotCamera
 from ..placement.visibility import EmbreeVisibility, ray_scene
 
@@ -211,10 +211,17 @@ class PlacementRound:
 
     def refined(self, evaluator) -> list[PlacedSensor]:
         """CC's incumbent after the refinement step (`refinement.refined`: the swap and the joint polish, on the
-        map), so that the closed loop and a known map run one pipeline."""
-        o = self.problem.scenario.optimiser
-        result = self.cc.result()
-        out = refined(evaluator, result, o, apart=self._apart_rule, fleet=self.types, seed=self.seed)
+        map), and its restarts (`refinement.best_of_starts`), so that the closed loop and a known map run one
+        pipeline."""
+        mp, result = self.map_problem(), self.cc.result()
+
+        def start(seed: int, o) -> PlacementResult:  # the mission's Alg. 1, or a fresh one on the map, refined
+            r = result if seed == self.seed else CooperativeCMA(
+                mp.evaluator, self.types, cc_config(self.problem.scenario, o), apart=self._apart_rule, seed=seed,
+                validation=mp.validation).run()
+            return refined(evaluator, r, o, apart=self._apart_rule, fleet=self.types, seed=seed)
+        out = best_of_starts(start, self.problem.scenario.optimiser, evaluator, seed=self.seed,
+                             validation=mp.validation)
         self.evaluations = self.cc.evaluations + out.evaluations - result.evaluations
         if out is not result:
             self.events.append({"t": round(self.world.t, 2), "event": "refined", "npde_map_before": result.npde,

@@ -52,7 +52,7 @@ class PlacementResult:
     seed: int
     history: list[list[float]] = field(default_factory=list)
     stop_reason: str = ""
-    events: list = field(default_factory=list)  # CC: (iteration, add | remove | trial | best, sensors, NPDE)
+    events: list = field(default_factory=list)  # (iteration, add | remove | trial | best | step, sensors, NPDE)
     lowest: tuple = ()  # CC: (NPDE, layout) of its lowest-NPDE network, met (6) or not
 
     def to_json(self) -> dict:
