@@ -19,8 +19,9 @@ from twin.executor import LocalExecutor  # noqa: E402
 from twin.suite import experiment_suite  # noqa: E402
 
 CONFIGS = {
-    "plain": "refine: false",  # Alg. 1 alone (this project's bookkeeping)
-    "refine": "refine: true",  # the default: the refinement step after it (the swap, then the polish)
+    "plain": "refine: false, restarts: 0",  # Alg. 1 alone (this project's bookkeeping)
+    "one_start": "restarts: 0",  # Alg. 1 and the refinement step, once (before session 23)
+    "refine": "refine: true",  # the default: Alg. 1 and the refinement, restarted while the target is missed
     "small_tc": "contribution_factor: 0.02",  # T_c = 0.02 / n instead of the paper's 1 / (4n) (session 11)
     "no_rest": "rest: false",  # every species every iteration, as Alg. 1 is printed (before session 15)
 }
