@@ -114,14 +114,16 @@ def test_car_door_robots_crowding_the_door_all_get_there_without_collisions(tmp_
 
 
 @pytest.mark.slow
-def test_when_the_rounds_run_out_before_ccs_stop_rule_the_last_move_is_refined(tmp_path):
-    """One round of 10 CC iterations cannot meet the museum's target: the loop ends by `max_rounds`, and that
-    round's move goes to the refined incumbent (the swap and the polish), as CC's own stop would send it."""
+@pytest.mark.parametrize("restarts", [0, 2])
+def test_when_the_rounds_run_out_before_ccs_stop_rule_the_last_move_is_refined(tmp_path, restarts):
+    """One round of 10 CC iterations cannot meet the museum's target: that round's move goes to the refined
+    incumbent (the swap and the polish), as CC's own stop would send it, and without restarts the loop ends by
+    `max_rounds`. With them (the default), a fresh Alg. 1 on that round's map, run to its own stop, meets it."""
     out = tmp_path / "one"
-    text = "{region: {samples: 300}, mission: {max_rounds: 1, cc_iterations: 10}}"
+    text = "{region: {samples: 300}, mission: {max_rounds: 1, cc_iterations: 10}, optimiser: {restarts: %d}}" % restarts
     assert main(["run", MUSEUM, "--out", str(out), "--seed", "0", "--quiet", "--scenario-text", text]) == 0
     rec = json.loads((out / "result.json").read_text())
-    assert rec["stop_reason"] == "rounds" and len(rec["rounds"]) == 1
+    assert rec["stop_reason"] == ("rounds" if restarts == 0 else "target") and len(rec["rounds"]) == 1
     [refined] = [e for e in rec["events"] if e["event"] == "refined"]  # once, at the last round's move
     assert rec["collisions"] == {"robot_environment": 0, "robot_robot": 0}
 
