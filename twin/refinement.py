@@ -73,7 +73,8 @@ def best_of_starts(start: Callable, o, evaluator, *, seed: int, validation=None)
     """`start(seed, o)` (Alg. 1 and `refined`) from `seed`, then, while the kept layout misses the target, from
     `o.restarts` further seeds (`start_seed`) within what is left of `o.max_evaluations`. Kept: the lowest in the
     order of layouts on `validation`'s samples (the optimiser's own without them): NPDE clipped at the target's
-    threshold, then fewer sensors. The result counts every start's evaluations and time."""
+    threshold, then fewer sensors. The result counts every start's evaluations and time; after restarts its last
+    event (k, "start", sensors, NPDE) says that start k was kept."""
     tol = covered_threshold(o.target_npde, (evaluator if validation is None else validation).region.size)
 
     def key(r: PlacementResult) -> tuple:
@@ -89,8 +90,8 @@ def best_of_starts(start: Callable, o, evaluator, *, seed: int, validation=None)
         r = start(start_seed(seed, k), replace(o, max_evaluations=left))
         history += [[e + spent, min(f, best.npde)] for e, f in r.history]
         spent, wall = spent + r.evaluations, wall + r.wall_time_s
-        if key(r) < best_key:
-            best, best_key, kept = r, key(r), k
+        if (r_key := key(r)) < best_key:
+            best, best_key, kept = r, r_key, k
     if spent == best.evaluations:  # one start
         return best
     return replace(best, evaluations=spent, wall_time_s=wall, history=history + [[spent, best.npde]], seed=seed,
