@@ -4,8 +4,7 @@ Alg. 1 ends in a layout that its species cannot improve one at a time. The step 
 candidates (`swap.swapped_result`), polishes every sensor at once (`polish.polished_result`), and polishes again
 from other starts, each led to (6) by the shortfall in the polish's fitness and kept only if lower:
 - "mend": Alg. 1's lowest network, which broke (6);
-- "grow": the layout plus the candidate that lowers eq. (9) most, where a type has a robot to spare; again while
-  a grow is kept with one robot more.
+- "grow": the layout plus the candidate that lowers eq. (9) most, where a type has a robot to spare.
 The polish gets twice the densities Alg. 1 spent: a further start given those densities did no better on the
 suite's scenes that reach the step (BUILD_NOTES.md, "The polish's budget").
 The same step runs on a known map, in the closed loop and in 2D (which has no fleet: the polish alone).
@@ -59,16 +58,10 @@ def refined(evaluator, result: PlacementResult, o, *, apart=None, fleet=(), seed
         out = again(out, result.lowest[1], "mend")
     if not fleet or factor is None:
         return out
-    rng = np.random.default_rng([seed, 29])
-    while True:  # a grow kept with one robot more may leave room for another
-        per = 1000 if room(out) is None else min(1000, room(out) // max(1, len(fleet)))  # candidates within the cap
-        grown, spent = grown_layout(evaluator, out.sensors, fleet, rng=rng, apart=apart,
-                                    per_type=per) if per > 0 else (None, 0)
-        if not grown:
-            return out
-        n, out = len(out.sensors), again(replace(out, evaluations=out.evaluations + spent), grown, "grow")
-        if len(out.sensors) <= n:
-            return out
+    per = 1000 if room(out) is None else min(1000, room(out) // max(1, len(fleet)))  # candidates within the cap
+    grown, spent = grown_layout(evaluator, out.sensors, fleet, rng=np.random.default_rng([seed, 29]), apart=apart,
+                                per_type=per) if per > 0 else (None, 0)
+    return again(replace(out, evaluations=out.evaluations + spent), grown, "grow") if grown else out
 
 
 def start_seed(seed: int, k: int) -> int:
