@@ -20,7 +20,7 @@ from twin.suite import experiment_suite  # noqa: E402
 
 CONFIGS = {
     "plain": "refine: false, restarts: 0",  # Alg. 1 alone (this project's bookkeeping)
-    "one_start": "restarts: 0",  # Alg. 1 and the refinement step, once (before session 23)
+    "one_start": "restarts: 0",  # Alg. 1 and the refinement step, once (before session 22)
     "refine": "refine: true",  # the default: Alg. 1 and the refinement, restarted while the target is missed
     "small_tc": "contribution_factor: 0.02",  # T_c = 0.02 / n instead of the paper's 1 / (4n) (session 11)
     "no_rest": "rest: false",  # every species every iteration, as Alg. 1 is printed (before session 15)

@@ -91,9 +91,9 @@ def test_the_starts_share_max_evaluations_and_none_begins_without_any_left():
 
 
 def test_cc_with_restarts_keeps_a_layout_no_worse_on_the_validation_samples_than_its_first_start():
-    """The 2D polygon with three cameras, which cannot cover it to the 1 % target (it needs four): start 0 is the run without restarts
-    (the same seed), so the kept layout is at most as high on the validation samples, and its evaluations are
-    the sum of the three starts'."""
+    """The 2D polygon with three cameras, which cannot cover it to the 1 % target (it needs four): start 0 is the
+    run without restarts (the same seed), so the kept layout is at most as high on the validation samples, and
+    the run spent more than start 0 alone."""
     scenario = load_scenario("scenarios/polygon2d.yaml", override_text="{sensors: {max_count: 3}, "
                                                                        "optimiser: {patience: 20}}")
     problem = build_problem(scenario, seed=0)

@@ -71,10 +71,12 @@ def start_seed(seed: int, k: int) -> int:
 
 def best_of_starts(start: Callable, o, evaluator, *, seed: int, validation=None) -> PlacementResult:
     """`start(seed, o)` (Alg. 1 and `refined`) from `seed`, then, while the kept layout misses the target, from
-    `o.restarts` further seeds (`start_seed`) within what is left of `o.max_evaluations`. Kept: the lowest in the
-    order of layouts on `validation`'s samples (the optimiser's own without them): NPDE clipped at the target's
-    threshold, then fewer sensors. The result counts every start's evaluations and time; after restarts its last
-    event (k, "start", sensors, NPDE) says that start k was kept."""
+    `o.restarts` further seeds (`start_seed`) within what is left of `o.max_evaluations`. Kept: the lowest on
+    `validation`'s samples (the optimiser's own without them), NPDE clipped at the target's threshold, then fewer
+    sensors. Unlike the incumbent's order (`Incumbent.key_of`), uncovered layouts rank by the validation NPDE too:
+    every start fitted the same own samples, so they cannot tell its luck from its layout. The result counts every
+    start's evaluations and time, its history holds the kept layout's NPDE after each start, and after restarts
+    its last event (k, "start", sensors, NPDE) says that start k was kept."""
     tol = covered_threshold(o.target_npde, (evaluator if validation is None else validation).region.size)
 
     def key(r: PlacementResult) -> tuple:
@@ -82,17 +84,18 @@ def best_of_starts(start: Callable, o, evaluator, *, seed: int, validation=None)
         return (max(f, tol), len(r.sensors), f)
 
     best = start(seed, o)
-    spent, wall, history, best_key, kept = best.evaluations, best.wall_time_s, list(best.history), key(best), 0
+    spent, wall, history, best_key, kept, starts = best.evaluations, best.wall_time_s, list(best.history), \
+        key(best), 0, 1
     for k in range(1, o.restarts + 1):
         left = None if o.max_evaluations is None else o.max_evaluations - spent
         if best.stop_reason == "target" or best_key[0] <= tol or (left is not None and left <= 0):
             break
         r = start(start_seed(seed, k), replace(o, max_evaluations=left))
-        history += [[e + spent, min(f, best.npde)] for e, f in r.history]
-        spent, wall = spent + r.evaluations, wall + r.wall_time_s
+        spent, wall, starts = spent + r.evaluations, wall + r.wall_time_s, starts + 1
         if (r_key := key(r)) < best_key:
             best, best_key, kept = r, r_key, k
-    if spent == best.evaluations:  # one start
+        history.append([spent, best.npde])
+    if starts == 1:
         return best
-    return replace(best, evaluations=spent, wall_time_s=wall, history=history + [[spent, best.npde]], seed=seed,
+    return replace(best, evaluations=spent, wall_time_s=wall, history=history, seed=seed,
                    events=list(best.events) + [(kept, "start", len(best.sensors), best.npde)])

@@ -217,7 +217,7 @@ class PlacementRound:
 
         def start(seed: int, o) -> PlacementResult:  # the mission's Alg. 1, or a fresh one on the map, refined
             r = result if seed == self.seed else CooperativeCMA(
-                mp.evaluator, self.types, cc_config(self.problem.scenario, o), apart=self._apart_rule, seed=seed,
+                evaluator, self.types, cc_config(self.problem.scenario, o), apart=self._apart_rule, seed=seed,
                 validation=mp.validation).run()
             return refined(evaluator, r, o, apart=self._apart_rule, fleet=self.types, seed=seed)
         out = best_of_starts(start, self.problem.scenario.optimiser, evaluator, seed=self.seed,
